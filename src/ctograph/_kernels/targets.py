@@ -1,0 +1,76 @@
+"""Compiled target motion on the road graph (twin of ``targets.advance_np``)."""
+
+import numpy as np
+
+from ctograph._kernels import jit
+from ctograph._kernels.random import uniform_nb
+
+
+@jit
+def choose_next_nb(indptr, indices, prev, vertex, u_turns, u):
+    """CSR slot of the edge a target takes on arriving at ``vertex`` from ``prev``.
+
+    Uniform among all neighbours of ``vertex`` (``u_turns``), or among all but
+    ``prev`` unless ``vertex`` has degree 1. ``u`` is a uniform draw in [0, 1).
+    """
+    start = indptr[vertex]
+    degree = indptr[vertex + 1] - start
+    if u_turns or degree == 1:
+        return start + np.int64(u * degree)
+    k = np.int64(u * (degree - 1))
+    slot = start
+    while True:
+        if indices[slot] != prev:
+            if k == 0:
+                return slot
+            k -= 1
+        slot += 1
+
+
+@jit
+def advance_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed, u_turns, key):
+    """Move every target ``speed`` along the graph, in place (SPEC.md section 2).
+
+    Parameters
+    ----------
+    indptr, indices, lengths : ndarray
+        CSR road graph (see :class:`ctograph.graph.RoadGraph`).
+    prev, nxt : ndarray of shape (M,), int64
+        From-vertex u and to-vertex v of each target's edge; updated.
+    offset : ndarray of shape (M,), float64
+        Distance travelled from u along u->v, in [0, length); updated.
+    length : ndarray of shape (M,), float64
+        Length of each target's current edge; updated.
+    decisions : ndarray of shape (M,), int64
+        Number of branch choices each target has made so far; the k-th choice
+        of target j uses draw ``uniform(key, j, k)``. Updated.
+    speed : float
+        RV, field units per step.
+    u_turns : bool
+        Whether a target may turn back at a vertex of degree > 1.
+    key : uint64
+        The branch-choice stream key.
+    """
+    for j in range(prev.shape[0]):
+        remaining = speed
+        while offset[j] + remaining >= length[j]:
+            remaining -= length[j] - offset[j]
+            u = uniform_nb(key, j, decisions[j])
+            decisions[j] += 1
+            slot = choose_next_nb(indptr, indices, prev[j], nxt[j], u_turns, u)
+            prev[j] = nxt[j]
+            nxt[j] = indices[slot]
+            length[j] = lengths[slot]
+            offset[j] = 0.0
+        offset[j] += remaining
+
+
+@jit
+def positions_nb(xy, prev, nxt, offset, length, out):
+    """Write the (M, 2) positions of targets in edge state into ``out``."""
+    for j in range(prev.shape[0]):
+        f = offset[j] / length[j]
+        a = prev[j]
+        b = nxt[j]
+        out[j, 0] = xy[a, 0] + (xy[b, 0] - xy[a, 0]) * f
+        out[j, 1] = xy[a, 1] + (xy[b, 1] - xy[a, 1]) * f
