@@ -1,0 +1,70 @@
+"""One entry point for every compiled planner, selected by ``kind``.
+
+``plan_nb`` is what the compiled whole-run loop calls on each update step.
+Each branch calls one controller's kernel; all share this signature:
+
+    plan_nb(kind, params, call, key,
+            observers, destinations, targets, tprev, tnext, toffset, tlength,
+            xy, indptr, indices, lengths,
+            width, height, sensor_range, target_speed, u_turns,
+            work_f, work_i, out)
+
+``params`` is the controller's float64 parameter vector, ``call`` the number
+of earlier calls in the run and ``key`` the controller stream's key (draw i of
+call c is ``uniform_nb(key, c, i)``), ``work_f``/``work_i`` scratch buffers
+sized by the controller, ``out`` the (N, 2) destinations to fill.
+"""
+
+from ctograph._kernels import jit
+from ctograph._kernels.random import uniform_nb
+
+HOLD = 0
+RANDOM = 1
+
+
+@jit
+def plan_hold_nb(observers, out):
+    for k in range(observers.shape[0]):
+        out[k, 0] = observers[k, 0]
+        out[k, 1] = observers[k, 1]
+
+
+@jit
+def plan_random_nb(call, key, width, height, out):
+    for k in range(out.shape[0]):
+        out[k, 0] = uniform_nb(key, call, 2 * k) * width
+        out[k, 1] = uniform_nb(key, call, 2 * k + 1) * height
+
+
+@jit
+def plan_nb(
+    kind,
+    params,
+    call,
+    key,
+    observers,
+    destinations,
+    targets,
+    tprev,
+    tnext,
+    toffset,
+    tlength,
+    xy,
+    indptr,
+    indices,
+    lengths,
+    width,
+    height,
+    sensor_range,
+    target_speed,
+    u_turns,
+    work_f,
+    work_i,
+    out,
+):
+    if kind == HOLD:
+        plan_hold_nb(observers, out)
+    elif kind == RANDOM:
+        plan_random_nb(call, key, width, height, out)
+    else:
+        plan_hold_nb(observers, out)

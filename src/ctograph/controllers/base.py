@@ -1,0 +1,166 @@
+"""The controller interface and the registry of controllers by name.
+
+A controller is the central command's planner (SPEC.md section 6). The loop
+calls it on update steps only; it returns an (N, 2) array of destinations,
+which the loop checks (shape, finite) and clips to the field. It may keep
+memory between calls in attributes that :meth:`Controller.reset` clears. It
+never moves anything: the schedule decides when it runs, the observers move
+themselves.
+
+Write your own by subclassing :class:`Controller` and decorating it with
+:func:`register`::
+
+    @register
+    class Centre(Controller):
+        name = "centre"
+        PARAMS = {"gain": Param(1.0, Interval(float, 0, 1, low_open=True), "pull")}
+
+        def plan(self, view):
+            c = view.targets.mean(axis=0)
+            return view.observers + self.params["gain"] * (c - view.observers)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ctograph.constraints import ConfigError, check
+
+
+@dataclass(frozen=True)
+class Param:
+    """A controller parameter: its default, its constraint, and what it means (with unit)."""
+
+    default: Any
+    constraint: Any
+    doc: str
+
+
+@dataclass(frozen=True, eq=False)
+class StateView:
+    """Read-only view of the state at an update step, handed to ``Controller.plan``.
+
+    Attributes
+    ----------
+    step : int
+        Current step t (0-based).
+    plan_index : int
+        How many times the controller has been called before in this run.
+    observers : ndarray of shape (N, 2)
+        Observer positions, field units.
+    destinations : ndarray of shape (N, 2)
+        Destinations the observers hold now.
+    targets : ndarray of shape (M, 2)
+        Target positions, field units.
+    target_prev, target_next : ndarray of shape (M,), int64
+        Each target's edge, from-vertex and to-vertex (indices into ``graph.xy``).
+    target_offset, target_length : ndarray of shape (M,), float64
+        Distance along that edge from ``target_prev``, and the edge's length.
+    graph : RoadGraph
+        The road graph (CSR arrays).
+    scenario : Scenario
+        The validated configuration.
+    rng : numpy.random.Generator
+        The controller's own random stream (SPEC.md 7).
+    controller_key : int
+        uint64 key of the same stream for the counter-based generator
+        (``ctograph._kernels.random.uniform_np(key, plan_index, i)``).
+    """
+
+    step: int
+    plan_index: int
+    observers: np.ndarray
+    destinations: np.ndarray
+    targets: np.ndarray
+    target_prev: np.ndarray
+    target_next: np.ndarray
+    target_offset: np.ndarray
+    target_length: np.ndarray
+    graph: Any
+    scenario: Any
+    rng: np.random.Generator
+    controller_key: int
+
+
+class Controller:
+    """Base class of controllers.
+
+    Subclasses set ``name`` (the registry key), ``PARAMS`` (name -> Param) and
+    implement :meth:`plan`. ``__init__`` validates the parameters against
+    ``PARAMS`` and stores the full set, defaults filled in, in ``self.params``.
+    """
+
+    name: ClassVar[str] = ""
+    summary: ClassVar[str] = ""
+    PARAMS: ClassVar[dict[str, Param]] = {}
+
+    def __init__(self, **params):
+        self.params = validate_params(self.name, self.PARAMS, params)
+
+    def reset(self, view: StateView) -> None:
+        """Forget all memory; called once before the first step of a run."""
+
+    def plan(self, view: StateView) -> np.ndarray:
+        """New destinations, (N, 2) float, field units."""
+        raise NotImplementedError(f"{type(self).__name__}.plan")
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        return f"{type(self).__name__}({args})"
+
+
+_REGISTRY: dict[str, type[Controller]] = {}
+
+
+def register(cls: type[Controller]) -> type[Controller]:
+    """Class decorator: make a controller available by ``cls.name``."""
+    if not cls.name:
+        raise ValueError(f"{cls.__name__} has no name")
+    _REGISTRY[cls.name] = cls
+    return cls
+
+
+def available() -> tuple[str, ...]:
+    """Names of the registered controllers."""
+    return tuple(sorted(_REGISTRY))
+
+
+def get(name: str) -> type[Controller]:
+    """The controller class registered as ``name``; ConfigError if unknown."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise ConfigError(
+            f"algorithm={name!r}: unknown controller (allowed: {', '.join(available())})"
+        ) from None
+
+
+def make(name: str, **params) -> Controller:
+    """Instantiate the controller ``name`` with ``params``."""
+    return get(name)(**params)
+
+
+def validate_params(name: str, spec: dict[str, Param], params: dict[str, Any]) -> dict[str, Any]:
+    """Full, validated parameter dict of controller ``name`` (defaults filled in)."""
+    unknown = sorted(set(params) - set(spec))
+    if unknown:
+        allowed = ", ".join(spec) if spec else "none"
+        raise ConfigError(f"param {unknown[0]!r}: not a parameter of {name!r} (allowed: {allowed})")
+    out = {}
+    for key, p in spec.items():
+        value = params.get(key, p.default)
+        out[key] = check(f"param {key}", value, p.constraint, f"{name}: {p.doc}")
+    return out
+
+
+def resolve_params(algorithm: str, params: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """Validate a controller name and its parameters (used by ``Scenario``)."""
+    if not isinstance(algorithm, str):
+        raise ConfigError(
+            f"algorithm={algorithm!r}: unknown controller (allowed: {', '.join(available())})"
+        )
+    cls = get(algorithm.strip())
+    return cls.name, validate_params(cls.name, cls.PARAMS, dict(params))

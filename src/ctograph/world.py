@@ -1,0 +1,73 @@
+"""A World: a Scenario and a seed made concrete (SPEC.md sections 1-3 and 7).
+
+The world holds the road graph, the initial observer and target states and
+the random streams. It does not depend on the controller, so every
+controller run with the same seed sees the same graph, the same start and
+the same target trajectories.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ctograph import graph as graphs
+from ctograph import targets
+from ctograph.config import Scenario
+from ctograph.rng import Streams, streams
+
+
+@functools.lru_cache(maxsize=16)
+def _load_graph(path: str, mtime: float, width: float, height: float) -> graphs.RoadGraph:
+    return graphs.from_graphml(path, width, height)
+
+
+def build_graph(scenario: Scenario, rng: np.random.Generator) -> graphs.RoadGraph:
+    """The road graph of a scenario: drawn (``delaunay``) or loaded from a file."""
+    if scenario.graph == "delaunay":
+        return graphs.delaunay(scenario.n_vertices, scenario.width, scenario.height, rng)
+    path = os.path.abspath(scenario.graph)
+    return _load_graph(path, os.path.getmtime(path), scenario.width, scenario.height)
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """Everything fixed by ``(scenario, seed)`` before the first step.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    seed : int
+    graph : RoadGraph
+    observers : ndarray of shape (N, 2)
+        Initial observer positions, uniform in the field (read-only).
+    targets : TargetState
+        Initial target edge states, uniform on the graph (copy before mutating).
+    streams : Streams
+    """
+
+    scenario: Scenario
+    seed: int
+    graph: graphs.RoadGraph
+    observers: np.ndarray
+    targets: targets.TargetState
+    streams: Streams
+
+    @classmethod
+    def build(cls, scenario: Scenario, seed: int) -> World:
+        """Draw the world of ``(scenario, seed)``; ``seed`` is an integer >= 0."""
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            from ctograph.constraints import ConfigError
+
+            raise ConfigError(f"seed={seed!r}: must be an integer >= 0")
+        s = streams(int(seed))
+        g = build_graph(scenario, s.graph)
+        target_state = targets.place(g, scenario.n_targets, s.init)
+        observers = s.init.uniform(
+            (0.0, 0.0), (scenario.width, scenario.height), size=(scenario.n_observers, 2)
+        )
+        observers.setflags(write=False)
+        return cls(scenario, int(seed), g, observers, target_state, s)
