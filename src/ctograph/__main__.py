@@ -1,0 +1,5 @@
+import sys
+
+from ctograph.cli import main
+
+sys.exit(main())

@@ -1,0 +1,72 @@
+"""Export of one run to a NumPy ``.npz`` file (loadable with ``allow_pickle=False``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ctograph.result import RunResult
+
+
+def run_meta(result: RunResult) -> dict:
+    """The JSON metadata stored beside the arrays."""
+    s = result.scenario
+    return {
+        "sensor_range": s.sensor_range,
+        "target_speed": s.target_speed,
+        "width": s.width,
+        "height": s.height,
+        "steps": s.n_steps,
+        "seed": result.seed,
+        "algorithm": s.algorithm,
+        "params": dict(s.params),
+        "rho": result.rho,
+        "anot": result.anot,
+        "version": result.version,
+        "scenario": s.to_dict(),
+    }
+
+
+def save_npz(result: RunResult, path) -> Path:
+    """Write ``vertices``, ``edges``, ``observers``, ``targets``, ``counts`` and ``meta``.
+
+    ``observers`` is (T+1, N, 2) and ``targets`` (T+1, M, 2): index 0 the
+    start, index t+1 the positions after step t. ``meta`` is a 0-d string
+    array of JSON. The result must have been recorded (``record=True``).
+    The file is written to a temporary name and renamed, so a failed write
+    leaves nothing behind.
+    """
+    if result.observers is None or result.targets is None:
+        raise ValueError("the run was not recorded: simulate(..., record=True)")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(
+                fh,
+                vertices=result.graph.xy,
+                edges=result.graph.edges,
+                observers=result.observers,
+                targets=result.targets,
+                counts=result.counts,
+                meta=np.array(json.dumps(run_meta(result))),
+            )
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def load_npz(path) -> dict:
+    """Read a file written by :func:`save_npz`; ``meta`` comes back as a dict."""
+    with np.load(path, allow_pickle=False) as data:
+        out = {k: data[k] for k in data.files}
+    out["meta"] = json.loads(str(out["meta"]))
+    return out

@@ -1,0 +1,1 @@
+"""Views of a run (matplotlib). The simulation core never imports this package."""
