@@ -16,10 +16,16 @@ sized by the controller, ``out`` the (N, 2) destinations to fill.
 """
 
 from ctograph._kernels import jit
+from ctograph._kernels.hill_climb import plan_hill_climb_nb
+from ctograph._kernels.kmeans import plan_kmeans_nb
 from ctograph._kernels.random import uniform_nb
 
 HOLD = 0
 RANDOM = 1
+#: ``kmeans`` and ``kmeans-mason`` (``_kernels.kmeans``).
+KMEANS = 10
+#: ``hc``, ``hch`` and ``hchp`` (``_kernels.hill_climb``; the variant is in ``params``).
+HILL_CLIMB = 11
 
 
 @jit
@@ -66,5 +72,13 @@ def plan_nb(
         plan_hold_nb(observers, out)
     elif kind == RANDOM:
         plan_random_nb(call, key, width, height, out)
+    elif kind == KMEANS:
+        plan_kmeans_nb(params, observers, destinations, targets, work_f, work_i, out)
+    elif kind == HILL_CLIMB:
+        plan_hill_climb_nb(
+            params, call, key, observers, destinations, targets, tprev, tnext, toffset, tlength,
+            xy, indptr, indices, lengths, width, height, sensor_range, target_speed, u_turns,
+            work_f, work_i, out,
+        )  # fmt: skip
     else:
         plan_hold_nb(observers, out)
