@@ -1,0 +1,162 @@
+"""Figures of a sweep report (matplotlib, Agg backend, PNG).
+
+- ``figures/<parameter>.png``, one per section: rho against the swept
+  parameter, one line per controller with sd error bars; ours solid, the
+  published values (when the sweep compares) dashed in the same colour.
+- ``figures/paired.png``: the paired differences of adjacent controllers with
+  their 95 % intervals, one panel per section.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ctograph.experiments.report import (
+    Results,
+    _published_lookup,
+    _value,
+    paired_rows,
+    section_title,
+)
+
+__all__ = ["plot_all", "plot_paired", "plot_section"]
+
+DPI = 120
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _positions(values) -> tuple[np.ndarray, list[str] | None]:
+    """x positions of section values: the numbers, or 0..n-1 with labels if not numeric."""
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
+        return np.array(values, dtype=float), None
+    return np.arange(len(values), dtype=float), [_value(v) for v in values]
+
+
+def _x_axis(ax, x: np.ndarray, values, labels) -> None:
+    """Ticks at the swept values; a log axis when they span a factor 10 or more (UR)."""
+    if labels is not None:
+        ax.set_xticks(x, labels, rotation=20, ha="right")
+        return
+    if x.min() > 0 and x.max() / x.min() >= 10:
+        ax.set_xscale("log")
+        ax.minorticks_off()
+    order = np.argsort(x, kind="stable")
+    ax.set_xticks(x[order], [_value(values[i]) for i in order])
+
+
+def plot_section(results: Results, section, path) -> Path:
+    """rho against ``section.parameter``, one line per controller; saved to ``path``."""
+    plt = _pyplot()
+    sweep = results.sweep
+    n, mean, sd = results.stats()
+    lookup = _published_lookup(sweep)
+    x, labels = _positions(section.values)
+    order = np.argsort(x, kind="stable")
+    cells = np.array(section.cells)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig.subplots_adjust(left=0.11, right=0.98, top=0.92, bottom=0.13 if labels is None else 0.2)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    log = labels is None and x.min() > 0 and x.max() / x.min() >= 10
+    span = (x.max() - x.min()) if len(x) > 1 else 1.0
+
+    def nudge(xs, k, sign):  # side by side, so that the error bars stay readable
+        f = sign * (k - (len(sweep.controllers) - 1) / 2) * 0.006
+        return xs * (1.0 + 2 * f) if log else xs + f * span
+
+    for k, ctrl in enumerate(sweep.controllers):
+        color = colors[k % len(colors)]
+        ax.errorbar(
+            nudge(x[order], k, 1), mean[cells[order], k], yerr=sd[cells[order], k], color=color,
+            marker="o", ms=4, lw=1.6, capsize=3, label=f"{ctrl.label} (ours)",
+        )  # fmt: skip
+        if lookup:
+            pub = [lookup(section.parameter, v, ctrl.algorithm) for v in section.values]
+            if any(p is not None for p in pub):
+                pm = np.array([p[0] if p else np.nan for p in pub])[order]
+                ps = np.array([p[1] if p else np.nan for p in pub])[order]
+                ax.errorbar(
+                    nudge(x[order], k, -1), pm, yerr=ps, color=color, ls="--", marker="s", ms=3,
+                    lw=1.0, capsize=2, alpha=0.75, label=f"{ctrl.label} (paper)",
+                )  # fmt: skip
+    ax.set_xlabel(section_title(section.parameter))
+    ax.set_ylabel("rho = ANOT / M")
+    _x_axis(ax, x, section.values, labels)
+    ax.set_title(f"{sweep.name}: rho vs {section.parameter} (mean ± sd, {len(sweep.seeds)} seeds)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2 if lookup else 1)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_paired(results: Results, path) -> Path | None:
+    """Paired differences of adjacent controllers per section; None if < 2 controllers."""
+    sweep = results.sweep
+    if len(sweep.controllers) < 2:
+        return None
+    plt = _pyplot()
+    sections = results.sections()
+    rows = paired_rows(results)
+    fig, axes = plt.subplots(1, len(sections), figsize=(4.2 * len(sections), 3.8), squeeze=False)
+    fig.subplots_adjust(
+        left=0.6 / (4.2 * len(sections)) + 0.02, right=0.985, top=0.88, bottom=0.14, wspace=0.25
+    )
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ctrls = sweep.controllers
+    for ax, sec in zip(axes[0], sections, strict=True):
+        x, labels = _positions(sec.values)
+        order = np.argsort(x, kind="stable")
+        for k in range(1, len(ctrls)):
+            pick = {r["value"]: r for r in rows if r["section"] == sec.parameter
+                    and r["lower"] == ctrls[k - 1].label}  # fmt: skip
+            m = np.array([pick[v]["mean"] for v in sec.values])[order]
+            lo = np.array([pick[v]["ci_low"] for v in sec.values])[order]
+            hi = np.array([pick[v]["ci_high"] for v in sec.values])[order]
+            err = np.vstack([m - lo, hi - m])
+            err = np.where(np.isfinite(err), err, 0.0)
+            color = colors[k % len(colors)]
+            ax.errorbar(
+                x[order], m, yerr=err, color=color, marker="o", ms=4, capsize=3,
+                label=f"{ctrls[k - 1].label} → {ctrls[k].label}",
+            )  # fmt: skip
+            paper = np.array([pick[v]["paper_diff"] for v in sec.values])[order]
+            if np.isfinite(paper).any():
+                ax.plot(x[order], paper, color=color, ls="--", marker="s", ms=3, alpha=0.7)
+        ax.axhline(0.0, color="black", lw=0.8)
+        ax.set_xlabel(section_title(sec.parameter))
+        _x_axis(ax, x, sec.values, labels)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("paired Δrho (mean, 95 % CI)")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(
+        f"{sweep.name}: paired differences on identical worlds"
+        + (" (dashed: paper)" if sweep.compare else "")
+    )
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def plot_all(results: Results, folder) -> list[Path]:
+    """Every figure of the report into ``folder``; returns the paths."""
+    folder = Path(folder)
+    out = [plot_section(results, sec, folder / f"{sec.parameter}.png") for sec in
+           results.sections()]  # fmt: skip
+    paired = plot_paired(results, folder / "paired.png")
+    if paired is not None:
+        out.append(paired)
+    return out

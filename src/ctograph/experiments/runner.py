@@ -1,0 +1,381 @@
+"""Running a sweep: chunks of runs as independent tasks, in local processes or on Dask.
+
+The runs a store does not hold yet are packed into chunks (a few dozen runs
+each, never splitting the controllers of one cell and seed, who share one
+world), and each chunk is one joblib task: run in this process (``jobs=1``),
+in local worker processes (``jobs > 1``, joblib's loky backend, one compiled
+kernel and one thread per process), or on a Dask cluster (joblib's Dask
+backend). Each finished chunk is stored as one atomic Parquet part
+(:mod:`ctograph.experiments.store`) by this process, so workers need no shared
+file system. A run depends only on ``(scenario, seed)``, so the stored numbers
+are the same whatever the backend, the number of workers or the chunking.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from ctograph.constraints import ConfigError
+from ctograph.experiments.store import RESULT_COLUMNS, Store
+from ctograph.experiments.sweep import Sweep, Task
+
+__all__ = ["BACKENDS", "SweepRun", "make_chunks", "resolve_jobs", "run_chunk", "run_sweep"]
+
+BACKENDS = ("local", "dask")
+#: Chunks per worker the runs are split into (load balance vs per-task overhead).
+CHUNKS_PER_WORKER = 8
+MAX_CHUNK = 256
+#: How long to try reaching a Dask scheduler.
+CONNECT_TIMEOUT = "10s"
+_THREAD_VARS = (
+    "NUMBA_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """What :func:`run_sweep` did.
+
+    Attributes
+    ----------
+    sweep : Sweep
+    root : Path
+        The store directory.
+    n_runs : int
+        Runs in the sweep.
+    n_skipped : int
+        Runs already stored when it started (not run again).
+    n_done : int
+        Runs done and stored now.
+    wall_seconds : float
+        Wall time from opening the store to the last part written, seconds.
+    workers : int
+        Worker processes (local) or worker threads (Dask) used.
+    backend : str
+    """
+
+    sweep: Sweep
+    root: Path
+    n_runs: int
+    n_skipped: int
+    n_done: int
+    wall_seconds: float
+    workers: int
+    backend: str
+
+    def describe(self) -> str:
+        rate = self.n_done / self.wall_seconds if self.wall_seconds > 0 else 0.0
+        where = f"{self.workers} worker{'s' if self.workers != 1 else ''} ({self.backend})"
+        return (
+            f"{self.sweep.name}: {self.n_runs} runs ({self.n_skipped} already stored, "
+            f"{self.n_done} run now) in {self.wall_seconds:.1f} s on {where}, "
+            f"{rate:.0f} runs/s -> {self.root}"
+        )
+
+
+# ------------------------------------------------------------------ workers
+_WARM = False
+
+
+def _limit_threads() -> None:
+    for var in _THREAD_VARS:
+        os.environ.setdefault(var, "1")
+
+
+def run_chunk(items: list[tuple[str, object, int, int]]) -> dict[str, list]:
+    """Run a chunk of runs; the joblib task.
+
+    Parameters
+    ----------
+    items : list of (run_key, Scenario, seed, cell)
+        Consecutive items with the same (cell, seed) share one world.
+
+    Returns
+    -------
+    dict of lists
+        ``run_key`` and the store's result columns, in item order.
+    """
+    _limit_threads()
+    from ctograph.loop import simulate
+    from ctograph.world import World
+
+    global _WARM
+    if not _WARM and items:
+        # Load the compiled loop once per process, so that no run's wall time includes it.
+        key, scenario, seed, cell = items[0]
+        simulate(scenario.replace(n_steps=1), seed=seed)
+        _WARM = True
+    out: dict[str, list] = {"run_key": [], **{name: [] for name in RESULT_COLUMNS}}
+    world, world_id = None, None
+    for key, scenario, seed, cell in items:
+        if world_id != (cell, seed):
+            world, world_id = World.build(scenario, seed), (cell, seed)
+        r = simulate(scenario, seed=seed, world=world)
+        out["run_key"].append(key)
+        out["rho"].append(float(r.rho))
+        out["anot"].append(float(r.anot))
+        out["wall_seconds"].append(float(r.wall_seconds))
+        out["n_plans"].append(int(r.n_plans))
+        out["version"].append(r.version)
+    return out
+
+
+def make_chunks(
+    tasks: list[Task], workers: int, chunk_size: int | None = None
+) -> list[list[tuple[str, object, int, int]]]:
+    """Pack tasks into chunks of about ``chunk_size`` runs (auto by default).
+
+    Tasks are taken seed by seed (so every chunk mixes cells and costs about
+    the same), and the controllers of one (cell, seed) stay in one chunk.
+    """
+    ordered = sorted(tasks, key=lambda t: (t.seed, t.cell, t.controller))
+    groups: list[list[Task]] = []
+    for t in ordered:
+        if groups and (groups[-1][0].cell, groups[-1][0].seed) == (t.cell, t.seed):
+            groups[-1].append(t)
+        else:
+            groups.append([t])
+    if chunk_size is None:
+        n_chunks = max(16, CHUNKS_PER_WORKER * workers)
+        chunk_size = min(MAX_CHUNK, max(1, math.ceil(len(ordered) / n_chunks)))
+    chunks: list[list[tuple[str, object, int, int]]] = []
+    current: list[tuple[str, object, int, int]] = []
+    for group in groups:
+        current.extend((t.key, t.scenario, t.seed, t.cell) for t in group)
+        if len(current) >= chunk_size:
+            chunks.append(current)
+            current = []
+    if current:
+        chunks.append(current)
+    return chunks
+
+
+def resolve_jobs(jobs: int) -> int:
+    """Number of local worker processes: ``jobs`` >= 1, or -1 for all cores (-2 all but one...)."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs == 0:
+        raise ConfigError(f"jobs={jobs!r}: must be an integer >= 1, or -1 for all cores")
+    if jobs > 0:
+        return jobs
+    n = _cpu_count() + 1 + jobs
+    if n < 1:
+        raise ConfigError(f"jobs={jobs}: leaves no core (this machine has {_cpu_count()})")
+    return n
+
+
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _connect(scheduler: str):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError(
+            "backend='dask': needs dask.distributed (pip install 'ctograph[dask]')"
+        ) from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except Exception as exc:  # OSError, TimeoutError, ValueError, ...
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"scheduler={scheduler!r}: cannot connect ({reason})") from None
+
+
+# ------------------------------------------------------------------ execute
+def _execute_local(chunks, workers: int) -> Iterator[dict[str, list]]:
+    if workers == 1 or len(chunks) == 1:
+        _limit_threads()
+        for chunk in chunks:
+            yield run_chunk(chunk)
+        return
+    from joblib import Parallel, delayed, parallel_config
+
+    with parallel_config(backend="loky", inner_max_num_threads=1):
+        parallel = Parallel(
+            n_jobs=workers, return_as="generator_unordered", batch_size=1, pre_dispatch="all"
+        )
+        gen = parallel(delayed(run_chunk)(c) for c in chunks)
+        try:
+            yield from gen
+        finally:
+            gen.close()
+
+
+def _execute_dask(chunks, client) -> Iterator[dict[str, list]]:
+    from joblib import Parallel, delayed, parallel_config
+
+    with parallel_config(backend="dask", client=client):
+        parallel = Parallel(n_jobs=-1, return_as="generator_unordered", batch_size=1)
+        gen = parallel(delayed(run_chunk)(c) for c in chunks)
+        try:
+            yield from gen
+        finally:
+            gen.close()
+
+
+def run_sweep(
+    sweep: Sweep,
+    out,
+    *,
+    jobs: int = -1,
+    backend: str = "local",
+    scheduler: str | None = None,
+    fresh: bool = False,
+    quiet: bool = True,
+    chunk_size: int | None = None,
+    on_part: Callable[[int], None] | None = None,
+) -> SweepRun:
+    """Run every run of ``sweep`` that ``out`` does not hold yet, storing them in ``out``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+    out : path
+        Store directory (created). Runs already stored there are skipped.
+    jobs : int, default -1
+        Local worker processes; -1 for all cores, 1 to run in this process.
+        Ignored with ``backend="dask"`` (the cluster's workers are used).
+    backend : {"local", "dask"}, default "local"
+    scheduler : str, optional
+        Address of the Dask scheduler (``tcp://host:8786``); required for Dask.
+    fresh : bool, default False
+        Delete the store's previous runs and report first.
+    quiet : bool, default True
+        No progress bar (the command line shows one unless ``--quiet``).
+    chunk_size : int, optional
+        Runs per task and per stored part; by default about
+        ``runs / max(16, 8 x workers)``, at most 256.
+    on_part : callable, optional
+        Called with the number of runs of each part once it is stored.
+
+    Returns
+    -------
+    SweepRun
+
+    Raises
+    ------
+    ConfigError
+        Bad options, a store of another sweep, or an unreachable scheduler;
+        nothing is written then.
+    """
+    start = time.perf_counter()
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend={backend!r}: must be one of {', '.join(BACKENDS)}")
+    if chunk_size is not None and (
+        isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1
+    ):
+        raise ConfigError(f"chunk_size={chunk_size!r}: must be an integer >= 1")
+    client = None
+    if backend == "dask":
+        if not scheduler:
+            raise ConfigError("backend='dask': needs --scheduler ADDRESS (tcp://host:8786)")
+    else:
+        if scheduler:
+            raise ConfigError("scheduler: only with --backend dask")
+        workers = resolve_jobs(jobs)
+    store = Store.open(out, sweep, fresh=fresh)
+    todo = store.missing() if not fresh else list(sweep.tasks)
+    n_skipped = sweep.n_runs - len(todo)
+    if backend == "dask":
+        client = _connect(scheduler)
+        workers = max(1, sum(client.nthreads().values()))
+    try:
+        store.prepare()
+        chunks = make_chunks(todo, workers, chunk_size)
+        if backend == "local":
+            workers = min(workers, max(1, len(chunks)))
+        results = _execute_dask(chunks, client) if client else _execute_local(chunks, workers)
+        with contextlib.closing(results), _progress(sweep, n_skipped, quiet) as advance:
+            for res in results:
+                store.write_part(res)
+                n = len(res["run_key"])
+                advance(n)
+                if on_part is not None:
+                    on_part(n)
+    finally:
+        store.close()
+        if client is not None:
+            client.close()
+    return SweepRun(
+        sweep=sweep,
+        root=Path(out),
+        n_runs=sweep.n_runs,
+        n_skipped=n_skipped,
+        n_done=len(todo),
+        wall_seconds=time.perf_counter() - start,
+        workers=workers,
+        backend=backend,
+    )
+
+
+# ----------------------------------------------------------------- progress
+class _progress:
+    """A rich progress bar on stderr: runs done, runs per second, time left."""
+
+    def __init__(self, sweep: Sweep, n_skipped: int, quiet: bool):
+        self.total = sweep.n_runs
+        self.skipped = n_skipped
+        self.quiet = quiet
+        self.name = sweep.name
+
+    def __enter__(self) -> Callable[[int], None]:
+        if self.quiet or self.skipped == self.total:
+            return lambda n: None
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+        self.t0 = time.perf_counter()
+        self.done = 0
+        self.bar = Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("runs  {task.fields[rate]}  {task.fields[left]}"),
+            console=Console(stderr=True),
+            transient=False,
+        )
+        self.bar.start()
+        self.task = self.bar.add_task(
+            self.name, total=self.total, completed=self.skipped, rate="", left="starting"
+        )
+        return self.advance
+
+    def advance(self, n: int) -> None:
+        self.done += n
+        elapsed = time.perf_counter() - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.skipped - self.done) / rate if rate > 0 else math.inf
+        self.bar.update(
+            self.task, advance=n, rate=f"{rate:,.0f} runs/s", left=f"{_duration(left)} left"
+        )
+
+    def __exit__(self, *exc) -> None:
+        if hasattr(self, "bar"):
+            self.bar.stop()
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    m, s = divmod(seconds, 60)
+    if m < 60:
+        return f"{m}:{s:02d}"
+    h, m = divmod(m, 60)
+    return f"{h}:{m:02d}:{s:02d}"
