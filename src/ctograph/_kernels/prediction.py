@@ -1,0 +1,473 @@
+"""Compiled h-step prediction of target positions on the graph (twin of ``prediction.predict_np``).
+
+A target in edge state (u, v, s) that travels exactly ``distance`` along the
+graph ends at one of finitely many points, one per sequence of branch choices
+("leaf"), with the probability of that sequence: the product of 1/c over the
+vertices it passes, c being the number of choices there (SPEC.md sections 2
+and 6). The kernels enumerate the leaves best-first. The frontier holds partial
+paths ranked by (probability descending, creation number ascending); the first
+one is taken out; if it ends on its current edge it is a leaf and is written
+out, otherwise it passes its vertex and creates one child per choice, in CSR
+neighbour order. A child is never more likely than its parent, so leaves come
+out in non-increasing probability, and the search stops after ``max_paths``.
+
+Two caps keep the work bounded however many leaves there are (the count grows
+exponentially with the number of vertices passed):
+
+- ``max_frontier``: the frontier holds at most this many partial paths; a new
+  child arriving at a full frontier discards the last-ranked of the frontier
+  and the child (the least likely, the later created among equals);
+- ``max_expansions``: after this many expansions, each partial path taken out
+  is no longer branched but followed along its first allowed choice (CSR
+  order) at every vertex to a single leaf, and the other choices are discarded.
+
+So the work per target is at most ``max_expansions`` expansions of O(degree *
+log(max_frontier)) each, plus ``max_paths`` walks of at most D edges, D being
+the number of vertices a path passes (``distance / shortest edge`` + 1 at most).
+
+What is exact:
+
+- if nothing was discarded, the result is exact: every leaf with its exact
+  path probability when there are at most ``max_paths``; otherwise the
+  ``max_paths`` most likely leaves (ties to the path created first), their
+  probabilities renormalised to sum to 1;
+- if something was discarded, every point returned is still a true leaf with
+  its true path probability before renormalisation, but leaves under the
+  discarded paths are missing, so the set kept may not be the most likely one.
+  ``out_exact`` is set when it provably still is: ``max_paths`` leaves were
+  kept and no partial path left out (discarded or waiting) was more likely
+  than the least likely leaf kept;
+- ``out_mass`` is the probability of the kept leaves before renormalisation.
+  Probabilities are renormalised (divided by it) whenever anything was left
+  out, and are the exact products otherwise.
+
+Points reached by different sequences at the same place are not merged.
+
+The arithmetic along an edge mirrors ``_kernels.targets.advance_nb``
+(``offset + remaining >= length`` reaches the vertex, ``remaining -= length -
+offset``), so a one-step prediction reproduces the motion kernel's end states
+bit for bit. Points are computed as in ``positions_nb``.
+"""
+
+import numpy as np
+
+from ctograph._kernels import jit
+
+#: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
+FRONTIER_PER_PATH = 8
+MIN_FRONTIER = 256
+#: Default expansion budget: ``EXPANSIONS_PER_SLOT * max_frontier``.
+EXPANSIONS_PER_SLOT = 2
+
+
+@jit
+def default_frontier(max_paths):
+    """Default frontier capacity for ``max_paths`` kept points: ``max(256, 8 * max_paths)``."""
+    return max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)
+
+
+@jit
+def default_expansions(max_frontier):
+    """Default expansion budget for a frontier of ``max_frontier``: ``2 * max_frontier``."""
+    return EXPANSIONS_PER_SLOT * max_frontier
+
+
+@jit
+def _before(prob_a, seq_a, prob_b, seq_b):
+    """Whether partial path a ranks before b: more likely, or as likely and created earlier."""
+    return prob_a > prob_b or (prob_a == prob_b and seq_a < seq_b)
+
+
+@jit
+def _first(a, b, prob, seq, best_first):
+    """Whether node a belongs above node b: in the best-first heap, or in the worst-first one."""
+    if best_first:
+        return _before(prob[a], seq[a], prob[b], seq[b])
+    return _before(prob[b], seq[b], prob[a], seq[a])
+
+
+@jit
+def _sift_up(heap, where, i, prob, seq, best_first):
+    node = heap[i]
+    while i > 0:
+        parent = (i - 1) >> 1
+        other = heap[parent]
+        if not _first(node, other, prob, seq, best_first):
+            break
+        heap[i] = other
+        where[other] = i
+        i = parent
+    heap[i] = node
+    where[node] = i
+
+
+@jit
+def _sift_down(heap, where, size, i, prob, seq, best_first):
+    node = heap[i]
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and _first(heap[child + 1], heap[child], prob, seq, best_first):
+            child += 1
+        other = heap[child]
+        if not _first(other, node, prob, seq, best_first):
+            break
+        heap[i] = other
+        where[other] = i
+        i = child
+    heap[i] = node
+    where[node] = i
+
+
+@jit
+def _heap_remove(heap, where, size, node, prob, seq, best_first):
+    """Take ``node`` out of a heap of ``size`` entries (the caller then decrements size)."""
+    i = where[node]
+    last = heap[size - 1]
+    if last != node:
+        heap[i] = last
+        where[last] = i
+        _sift_up(heap, where, i, prob, seq, best_first)
+        _sift_down(heap, where, size - 1, where[last], prob, seq, best_first)
+
+
+@jit
+def _heapify(nodes, heap, where, size, prob, seq):
+    """Build the worst-first heap of the ``size`` nodes listed in ``nodes``."""
+    for i in range(size):
+        heap[i] = nodes[i]
+        where[nodes[i]] = i
+    for i in range(size // 2 - 1, -1, -1):
+        _sift_down(heap, where, size, i, prob, seq, False)
+
+
+@jit
+def _first_choice(indptr, indices, prev, vertex, u_turns):
+    """CSR slot of the first allowed neighbour of ``vertex`` (coming from ``prev``), and
+    the number of allowed neighbours."""
+    start = indptr[vertex]
+    degree = indptr[vertex + 1] - start
+    if u_turns or degree == 1:
+        return start, degree
+    if indices[start] == prev:
+        return start + 1, degree - 1
+    return start, degree - 1
+
+
+@jit
+def _write_point(xy, u, v, edge_length, s, p, k, out_xy, out_prob, out_prev, out_next, out_offset):
+    """Write the point at ``s`` along edge u -> v, with probability ``p``, into row ``k``."""
+    f = s / edge_length
+    out_xy[k, 0] = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
+    out_xy[k, 1] = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
+    out_prev[k] = u
+    out_next[k] = v
+    out_offset[k] = s
+    out_prob[k] = p
+
+
+@jit
+def _sort_points(base, count, out_xy, out_prob, out_prev, out_next, out_offset):
+    """Stable insertion sort of rows ``base .. base + count`` by probability, descending."""
+    for i in range(base + 1, base + count):
+        k = i
+        while k > base and out_prob[k - 1] < out_prob[k]:
+            for col in range(2):
+                out_xy[k - 1, col], out_xy[k, col] = out_xy[k, col], out_xy[k - 1, col]
+            out_prob[k - 1], out_prob[k] = out_prob[k], out_prob[k - 1]
+            out_prev[k - 1], out_prev[k] = out_prev[k], out_prev[k - 1]
+            out_next[k - 1], out_next[k] = out_next[k], out_next[k - 1]
+            out_offset[k - 1], out_offset[k] = out_offset[k], out_offset[k - 1]
+            k -= 1
+
+
+@jit
+def predict_states_nb(
+    xy,
+    indptr,
+    indices,
+    lengths,
+    prev,
+    nxt,
+    offset,
+    length,
+    distance,
+    u_turns,
+    max_paths,
+    max_frontier,
+    max_expansions,
+    out_xy,
+    out_prob,
+    out_count,
+    out_prev,
+    out_next,
+    out_offset,
+    out_mass,
+    out_exact,
+):
+    """Predicted points, their edge states and diagnostics, for M targets.
+
+    Target j's results occupy rows ``j * max_paths`` to ``j * max_paths +
+    out_count[j]`` of the per-point outputs, most likely first; the unused rows
+    of its block are filled with ``prob = 0``, ``xy = offset = nan`` and
+    ``prev = next = -1``. Input is assumed valid (see ``prediction.predict``).
+
+    Parameters
+    ----------
+    xy : ndarray of shape (V, 2), float64
+        Vertex coordinates, field units.
+    indptr, indices, lengths : ndarray
+        CSR road graph (see :class:`ctograph.graph.RoadGraph`).
+    prev, nxt : ndarray of shape (M,), int64
+        Each target's edge u -> v.
+    offset, length : ndarray of shape (M,), float64
+        Distance from u along u -> v, in [0, length), and the edge length, field units.
+    distance : float
+        Distance every target travels, >= 0, field units (RV * h).
+    u_turns : bool
+        Whether a target may turn back at a vertex of degree > 1.
+    max_paths : int
+        Cap on the points kept per target, >= 1.
+    max_frontier : int
+        Cap on the partial paths held at once per target, >= 1.
+    max_expansions : int
+        Expansions per target, >= 0, after which each partial path taken out is
+        followed along its first allowed choices to a single leaf.
+    out_xy : ndarray of shape (M * max_paths, 2), float64
+        Predicted points, field units; written.
+    out_prob : ndarray of shape (M * max_paths,), float64
+        Their probabilities, summing to 1 per target; written.
+    out_count : ndarray of shape (M,), int64
+        Number of points of each target, in [1, max_paths]; written.
+    out_prev, out_next : ndarray of shape (M * max_paths,), int64
+        Edge u -> v each point lies on; written.
+    out_offset : ndarray of shape (M * max_paths,), float64
+        Distance of each point from u along u -> v, in [0, length); written.
+    out_mass : ndarray of shape (M,), float64
+        Sum of the kept path probabilities before renormalisation; written.
+    out_exact : ndarray of shape (M,), bool
+        Whether the kept points are certainly a most-likely set (all of them
+        when at most ``max_paths`` exist); written.
+    """
+    # The frontier: node slots holding partial paths (the n_* fields), a best-first heap
+    # of them (``best``, positions ``at_best``) and, from the first time the frontier is
+    # full, a worst-first heap of the same nodes (``worst``, ``at_worst``), so that both
+    # the path to expand and the one to discard are found in O(log max_frontier).
+    # ``free`` lists released slots. Workspace is allocated once, reused per target.
+    n_targets = prev.shape[0]
+    best = np.empty(max_frontier, dtype=np.int64)
+    worst = np.empty(max_frontier, dtype=np.int64)
+    at_best = np.empty(max_frontier, dtype=np.int64)
+    at_worst = np.empty(max_frontier, dtype=np.int64)
+    free = np.empty(max_frontier, dtype=np.int64)
+    n_prev = np.empty(max_frontier, dtype=np.int64)
+    n_next = np.empty(max_frontier, dtype=np.int64)
+    n_len = np.empty(max_frontier, dtype=np.float64)
+    n_off = np.empty(max_frontier, dtype=np.float64)
+    n_rem = np.empty(max_frontier, dtype=np.float64)
+    n_prob = np.empty(max_frontier, dtype=np.float64)
+    n_seq = np.empty(max_frontier, dtype=np.int64)
+    for j in range(n_targets):
+        # the root: the target itself, with everything still to travel
+        base = j * max_paths
+        n_prev[0] = prev[j]
+        n_next[0] = nxt[j]
+        n_len[0] = length[j]
+        n_off[0] = offset[j]
+        n_rem[0] = distance
+        n_prob[0] = 1.0
+        n_seq[0] = 0
+        best[0] = 0
+        at_best[0] = 0
+        size = 1
+        dual = False  # whether the worst-first heap is kept (from the first time it is full)
+        fresh = 1  # node slots 0 .. fresh - 1 have been used; free[:n_free] were released
+        n_free = 0
+        seq = 1
+        count = 0
+        expansions = 0
+        discarded = False
+        worst_discarded = 0.0
+        while size > 0 and count < max_paths:
+            node = best[0]
+            _heap_remove(best, at_best, size, node, n_prob, n_seq, True)
+            if dual:
+                _heap_remove(worst, at_worst, size, node, n_prob, n_seq, False)
+            size -= 1
+            free[n_free] = node
+            n_free += 1
+            u = n_prev[node]
+            v = n_next[node]
+            edge_length = n_len[node]
+            off = n_off[node]
+            remaining = n_rem[node]
+            p = n_prob[node]
+            if expansions >= max_expansions:  # over budget: follow first choices to a leaf
+                while off + remaining >= edge_length:
+                    remaining -= edge_length - off
+                    slot, choices = _first_choice(indptr, indices, u, v, u_turns)
+                    p = p / choices
+                    if choices > 1:
+                        discarded = True
+                        worst_discarded = max(worst_discarded, p)
+                    u = v
+                    v = indices[slot]
+                    edge_length = lengths[slot]
+                    off = 0.0
+            if not off + remaining >= edge_length:  # it ends on this edge: a leaf
+                _write_point(
+                    xy,
+                    u,
+                    v,
+                    edge_length,
+                    off + remaining,
+                    p,
+                    base + count,
+                    out_xy,
+                    out_prob,
+                    out_prev,
+                    out_next,
+                    out_offset,
+                )
+                count += 1
+                continue
+            expansions += 1
+            remaining -= edge_length - off
+            start = indptr[v]
+            degree = indptr[v + 1] - start
+            any_turn = u_turns or degree == 1
+            pc = p / (degree if any_turn else degree - 1)
+            for slot in range(start, start + degree):
+                w = indices[slot]
+                if not any_turn and w == u:
+                    continue
+                if size == max_frontier:  # full: discard the newcomer or the last-ranked path
+                    if not dual:
+                        _heapify(best, worst, at_worst, size, n_prob, n_seq)
+                        dual = True
+                    last = worst[0]
+                    discarded = True
+                    if not _before(pc, seq, n_prob[last], n_seq[last]):
+                        worst_discarded = max(worst_discarded, pc)
+                        seq += 1
+                        continue
+                    worst_discarded = max(worst_discarded, n_prob[last])
+                    _heap_remove(best, at_best, size, last, n_prob, n_seq, True)
+                    _heap_remove(worst, at_worst, size, last, n_prob, n_seq, False)
+                    size -= 1
+                    free[n_free] = last
+                    n_free += 1
+                if n_free > 0:
+                    n_free -= 1
+                    child = free[n_free]
+                else:
+                    child = fresh
+                    fresh += 1
+                n_prev[child] = v
+                n_next[child] = w
+                n_len[child] = lengths[slot]
+                n_off[child] = 0.0
+                n_rem[child] = remaining
+                n_prob[child] = pc
+                n_seq[child] = seq
+                seq += 1
+                best[size] = child
+                _sift_up(best, at_best, size, n_prob, n_seq, True)
+                if dual:
+                    worst[size] = child
+                    _sift_up(worst, at_worst, size, n_prob, n_seq, False)
+                size += 1
+        if expansions >= max_expansions:  # walked leaves may be out of order
+            _sort_points(base, count, out_xy, out_prob, out_prev, out_next, out_offset)
+        mass = 0.0
+        for i in range(count):
+            mass += out_prob[base + i]
+        # the most likely partial path not followed to its end, discarded or still waiting
+        bound = max(worst_discarded, n_prob[best[0]]) if size > 0 else worst_discarded
+        left_out = discarded or size > 0
+        exact = not left_out or (count == max_paths and bound <= out_prob[base + count - 1])
+        if left_out:  # renormalise the kept probabilities
+            if mass > 0.0:
+                for i in range(count):
+                    out_prob[base + i] = out_prob[base + i] / mass
+            else:  # every kept probability underflowed to 0: spread evenly
+                for i in range(count):
+                    out_prob[base + i] = 1.0 / count
+        out_count[j] = count
+        out_mass[j] = mass
+        out_exact[j] = exact
+        for k in range(base + count, base + max_paths):  # padding
+            out_xy[k, 0] = np.nan
+            out_xy[k, 1] = np.nan
+            out_prob[k] = 0.0
+            out_prev[k] = -1
+            out_next[k] = -1
+            out_offset[k] = np.nan
+
+
+@jit
+def predict_nb(
+    xy,
+    indptr,
+    indices,
+    lengths,
+    prev,
+    nxt,
+    offset,
+    length,
+    distance,
+    u_turns,
+    max_paths,
+    out_xy,
+    out_prob,
+    out_count,
+):
+    """Predicted points of M targets after travelling ``distance`` (SPEC.md section 6, hchp).
+
+    :func:`predict_states_nb` with the default frontier capacity and expansion
+    budget, keeping only points, probabilities and counts. Input is assumed
+    valid (see ``prediction.predict``).
+
+    Parameters
+    ----------
+    xy, indptr, indices, lengths, prev, nxt, offset, length, distance, u_turns, max_paths
+        As in :func:`predict_states_nb`.
+    out_xy : ndarray of shape (M * max_paths, 2), float64
+        Target j's points in rows ``j * max_paths`` to ``j * max_paths +
+        out_count[j]``, most likely first, field units; unused rows nan. Written.
+    out_prob : ndarray of shape (M * max_paths,), float64
+        Their probabilities, summing to 1 per target; unused entries 0. Written.
+    out_count : ndarray of shape (M,), int64
+        Number of points of each target, in [1, max_paths]. Written.
+    """
+    n = prev.shape[0]
+    max_frontier = default_frontier(max_paths)
+    out_prev = np.empty(n * max_paths, dtype=np.int64)
+    out_next = np.empty(n * max_paths, dtype=np.int64)
+    out_offset = np.empty(n * max_paths, dtype=np.float64)
+    out_mass = np.empty(n, dtype=np.float64)
+    out_exact = np.empty(n, dtype=np.bool_)
+    predict_states_nb(
+        xy,
+        indptr,
+        indices,
+        lengths,
+        prev,
+        nxt,
+        offset,
+        length,
+        distance,
+        u_turns,
+        max_paths,
+        max_frontier,
+        default_expansions(max_frontier),
+        out_xy,
+        out_prob,
+        out_count,
+        out_prev,
+        out_next,
+        out_offset,
+        out_mass,
+        out_exact,
+    )

@@ -1,0 +1,479 @@
+"""Where targets will be h steps ahead, exactly on the graph (SPEC.md section 6, ``hchp``).
+
+A target in edge state (u, v, s) moving ``target_speed`` (RV) per step travels
+exactly ``distance = RV * h`` along the graph in h steps (SPEC.md section 2).
+It then sits at one of finitely many points, one per sequence of branch
+choices, each with the probability of its sequence: the product of 1/c over
+the vertices passed, c being the number of neighbours it may pick there (all
+of them with ``u_turns``, all but the one it came from otherwise, unless the
+vertex has degree 1). :func:`predict` returns those points, at most
+``max_paths`` per target, the most likely ones.
+
+How the points are found (best-first search under a frontier capacity and an
+expansion budget, so that the work stays bounded although the number of paths
+grows exponentially) and exactly what is exact when a cap binds is described
+in :mod:`ctograph._kernels.prediction`; in short:
+
+- if nothing had to be discarded, the result is exact: every point with its
+  exact probability, or, when there are more than ``max_paths``, the
+  ``max_paths`` most likely (ties going to the path generated first,
+  neighbours taken in CSR order), renormalised to sum to 1;
+- otherwise the points are still true end points with their true path
+  probabilities, renormalised; ``Prediction.exact`` says whether they are
+  provably still a most-likely set, and ``Prediction.mass`` how much
+  probability they held before renormalisation.
+
+With the defaults (``max_paths=64``, frontier 512, budget 1024), on SPEC's
+40-vertex Delaunay graph at RV * h = 40, the frontier and budget changed no
+result in 14,400 measured predictions (300 graphs x 24 targets x both u_turns):
+there the result is the exact distribution, or its exact 64 most likely points
+(about 1 target in 9 has more than 64).
+
+Points reached by different sequences at the same place (possible on graphs
+with equal edge lengths) are not merged: each sequence is one point.
+
+:func:`predict_np` and :func:`predict_states_np` are readable pure-Python twins
+of the compiled kernels, with the same arguments and bit-identical results.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+
+from ctograph._kernels.prediction import (
+    EXPANSIONS_PER_SLOT,
+    FRONTIER_PER_PATH,
+    MIN_FRONTIER,
+    predict_states_nb,
+)
+from ctograph.constraints import Interval, Options, check
+from ctograph.graph import RoadGraph
+
+__all__ = [
+    "Prediction",
+    "default_expansions",
+    "default_frontier",
+    "predict",
+    "predict_np",
+    "predict_states_np",
+]
+
+BACKENDS = ("numba", "numpy")
+
+
+def default_frontier(max_paths: int) -> int:
+    """Default frontier capacity: ``max(256, 8 * max_paths)`` partial paths per target."""
+    return max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)
+
+
+def default_expansions(max_frontier: int) -> int:
+    """Default expansion budget per target: ``2 * max_frontier``."""
+    return EXPANSIONS_PER_SLOT * max_frontier
+
+
+@dataclass(frozen=True, eq=False)
+class Prediction:
+    """Predicted positions of M targets, at most ``max_paths`` points each.
+
+    Target j's points are rows ``j * max_paths`` to ``j * max_paths + count[j]``
+    of the per-point arrays, most likely first (:meth:`points` slices them out).
+    The remaining rows of its block are padding: ``prob = 0``, ``xy = offset =
+    nan``, ``prev = next = -1``, so that a vectorised expected score
+    ``sum(prob * covered(xy))`` may run over all rows.
+
+    Attributes
+    ----------
+    xy : ndarray of shape (M * max_paths, 2), float64
+        Predicted points, field units.
+    prob : ndarray of shape (M * max_paths,), float64
+        Their probabilities; each target's sum to 1.
+    count : ndarray of shape (M,), int64
+        Number of points of each target, in [1, max_paths].
+    max_paths : int
+        The cap on points per target, and the row stride between targets.
+    prev, next : ndarray of shape (M * max_paths,), int64
+        Edge u -> v each point lies on (vertex indices).
+    offset : ndarray of shape (M * max_paths,), float64
+        Distance of each point from u along u -> v, in [0, length), field units.
+    mass : ndarray of shape (M,), float64
+        Probability the kept points held before renormalisation (1 up to
+        rounding when none was left out).
+    exact : ndarray of shape (M,), bool
+        Whether each target's points are certainly all its end points, or a
+        most-likely ``max_paths`` of them.
+    distance : float
+        Distance travelled along the graph, RV * h, field units.
+    """
+
+    xy: np.ndarray
+    prob: np.ndarray
+    count: np.ndarray
+    max_paths: int
+    prev: np.ndarray
+    next: np.ndarray
+    offset: np.ndarray
+    mass: np.ndarray
+    exact: np.ndarray
+    distance: float
+
+    @property
+    def n_targets(self) -> int:
+        return int(self.count.shape[0])
+
+    def rows(self, j: int) -> slice:
+        """Rows of target j's points in the per-point arrays."""
+        if not 0 <= j < self.n_targets:
+            raise IndexError(f"target {j} out of range for {self.n_targets} targets")
+        base = j * self.max_paths
+        return slice(base, base + int(self.count[j]))
+
+    def points(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """Target j's points, shape (count[j], 2), and their probabilities, shape (count[j],)."""
+        rows = self.rows(j)
+        return self.xy[rows], self.prob[rows]
+
+    def __repr__(self) -> str:
+        return (
+            f"Prediction(n_targets={self.n_targets}, max_paths={self.max_paths}, "
+            f"distance={self.distance:g}, points={int(self.count.sum())})"
+        )
+
+
+def predict(
+    graph: RoadGraph,
+    state,
+    speed: float,
+    horizon: int,
+    u_turns: bool = True,
+    max_paths: int = 64,
+    backend: str = "numba",
+    max_frontier: int | None = None,
+    max_expansions: int | None = None,
+) -> Prediction:
+    """Predict every target's position ``horizon`` steps ahead, exactly on the graph.
+
+    Parameters
+    ----------
+    graph : RoadGraph
+        The road graph.
+    state : TargetState
+        The targets now (any object with ``prev``, ``next``, ``offset``,
+        ``length`` arrays of shape (M,) will do; it is not modified).
+    speed : float
+        RV, distance a target travels along the graph per step, >= 0, field units.
+    horizon : int
+        h, number of steps ahead, >= 0.
+    u_turns : bool, default True
+        Whether a target may turn back at a vertex of degree > 1 (SPEC.md 2).
+    max_paths : int, default 64
+        Cap on points kept per target, >= 1.
+    backend : {"numba", "numpy"}, default "numba"
+        Compiled kernel or its pure-Python twin (same results, bit for bit).
+    max_frontier : int, optional
+        Cap on partial paths held at once per target, >= 1; default
+        ``max(256, 8 * max_paths)``.
+    max_expansions : int, optional
+        Expansions per target after which each remaining partial path is followed
+        along its first choices to one point, >= 0; default ``2 * max_frontier``.
+
+    Returns
+    -------
+    Prediction
+        Points, probabilities and edge states, ``max_paths`` rows per target.
+
+    Raises
+    ------
+    ValueError
+        A parameter is out of range (the message names it and what is allowed),
+        or the state's arrays do not all have shape (M,).
+
+    Notes
+    -----
+    Work per target is at most ``max_expansions`` expansions of
+    O(degree * log(max_frontier)) each, plus ``max_paths`` walks of at most D
+    edges, D being the number of vertices a path passes
+    (``RV * h / shortest edge + 1`` at most). See
+    :mod:`ctograph._kernels.prediction` for what is exact when a cap binds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctograph.graph import from_edges
+    >>> from ctograph.targets import TargetState
+    >>> star = from_edges([[0, 0], [1, 0], [1, 1], [2, 0]], [[0, 1], [1, 2], [1, 3]])
+    >>> one = TargetState(np.array([0]), np.array([1]), np.array([0.0]), np.array([1.0]),
+    ...                   np.array([0]))
+    >>> p = predict(star, one, speed=0.5, horizon=3)  # 1.5 along: 0.5 past vertex 1
+    >>> xy, prob = p.points(0)
+    >>> xy
+    array([[0.5, 0. ],
+           [1. , 0.5],
+           [1.5, 0. ]])
+    >>> prob
+    array([0.33333333, 0.33333333, 0.33333333])
+    """
+    speed = check("speed", speed, Interval(float, 0.0), "RV, field units per step")
+    horizon = check("horizon", horizon, Interval(int, 0), "h, steps ahead")
+    u_turns = bool(check("u_turns", u_turns, _BOOLEAN))
+    max_paths = check("max_paths", max_paths, Interval(int, 1), "points kept per target")
+    backend = check("backend", backend, Options(BACKENDS))
+    if max_frontier is None:
+        max_frontier = default_frontier(max_paths)
+    max_frontier = check("max_frontier", max_frontier, Interval(int, 1), "partial paths")
+    if max_expansions is None:
+        max_expansions = default_expansions(max_frontier)
+    max_expansions = check("max_expansions", max_expansions, Interval(int, 0), "per target")
+    prev, nxt, offset, length = _check_state(state)
+
+    n = prev.shape[0]
+    out = dict(
+        xy=np.empty((n * max_paths, 2)),
+        prob=np.empty(n * max_paths),
+        count=np.empty(n, dtype=np.int64),
+        prev=np.empty(n * max_paths, dtype=np.int64),
+        next=np.empty(n * max_paths, dtype=np.int64),
+        offset=np.empty(n * max_paths),
+        mass=np.empty(n),
+        exact=np.empty(n, dtype=np.bool_),
+    )
+    kernel = predict_states_nb if backend == "numba" else predict_states_np
+    distance = speed * horizon
+    kernel(
+        graph.xy,
+        graph.indptr,
+        graph.indices,
+        graph.lengths,
+        prev,
+        nxt,
+        offset,
+        length,
+        distance,
+        u_turns,
+        max_paths,
+        max_frontier,
+        max_expansions,
+        out["xy"],
+        out["prob"],
+        out["count"],
+        out["prev"],
+        out["next"],
+        out["offset"],
+        out["mass"],
+        out["exact"],
+    )
+    return Prediction(max_paths=max_paths, distance=distance, **out)
+
+
+class _Bool:
+    """A Python or NumPy bool, nothing else (``constraints.Boolean`` also takes strings)."""
+
+    def coerce(self, value):
+        if isinstance(value, bool | np.bool_):
+            return bool(value)
+        raise TypeError
+
+    def contains(self, x) -> bool:
+        return True
+
+    def describe(self) -> str:
+        return "True or False"
+
+
+_BOOLEAN = _Bool()
+
+
+def _check_state(state):
+    names = ("prev", "next", "offset", "length")
+    try:
+        arrays = [np.asarray(getattr(state, name)) for name in names]
+    except AttributeError:
+        raise ValueError(
+            f"state={type(state).__name__}: must have prev, next, offset, length arrays "
+            "(a ctograph.targets.TargetState)"
+        ) from None
+    shape = arrays[0].shape
+    if len(shape) != 1 or any(a.shape != shape for a in arrays):
+        got = ", ".join(f"{n}{a.shape}" for n, a in zip(names, arrays, strict=True))
+        raise ValueError(f"state: prev, next, offset, length must all have shape (M,); got {got}")
+    prev, nxt = (np.ascontiguousarray(a, dtype=np.int64) for a in arrays[:2])
+    offset, length = (np.ascontiguousarray(a, dtype=np.float64) for a in arrays[2:])
+    return prev, nxt, offset, length
+
+
+# --------------------------------------------------------------------------------------
+# Pure-Python twins of the kernels (the specification in code; slow, obvious).
+
+
+@dataclass(frozen=True)
+class _Path:
+    """A partial path: on edge ``prev -> next`` at ``offset``, ``remaining`` still to go."""
+
+    prev: int
+    next: int
+    length: float
+    offset: float
+    remaining: float
+    prob: float
+    seq: int  # creation number: ties in probability go to the earlier path
+
+    def rank(self):
+        return (-self.prob, self.seq)
+
+
+def _choices(indptr, indices, prev, vertex, u_turns):
+    """CSR slots a target arriving at ``vertex`` from ``prev`` may take (SPEC.md section 2)."""
+    slots = list(range(indptr[vertex], indptr[vertex + 1]))
+    if u_turns or len(slots) == 1:
+        return slots
+    return [slot for slot in slots if indices[slot] != prev]
+
+
+def _enumerate(indptr, indices, lengths, root, u_turns, max_paths, max_frontier, max_expansions):
+    """Best-first search from ``root``; returns (leaves, anything left out, exact)."""
+    frontier = [(root.rank(), root)]  # a heap: best first
+    seq = 1
+    leaves = []
+    expansions = 0
+    discarded = False
+    worst_discarded = 0.0
+    while frontier and len(leaves) < max_paths:
+        _, path = heapq.heappop(frontier)
+        if expansions >= max_expansions:  # over budget: follow first choices to a leaf
+            while path.offset + path.remaining >= path.length:
+                slots = _choices(indptr, indices, path.prev, path.next, u_turns)
+                prob = path.prob / len(slots)
+                if len(slots) > 1:
+                    discarded = True
+                    worst_discarded = max(worst_discarded, prob)
+                remaining = path.remaining - (path.length - path.offset)
+                slot = slots[0]
+                path = _Path(path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, -1)
+        if not path.offset + path.remaining >= path.length:
+            leaves.append(path)  # it ends on this edge
+            continue
+        expansions += 1
+        remaining = path.remaining - (path.length - path.offset)
+        slots = _choices(indptr, indices, path.prev, path.next, u_turns)
+        prob = path.prob / len(slots)
+        for slot in slots:
+            child = _Path(path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, seq)
+            heapq.heappush(frontier, (child.rank(), child))
+            seq += 1
+            if len(frontier) > max_frontier:  # discard the last-ranked path
+                _, worst = frontier.pop(frontier.index(max(frontier)))
+                heapq.heapify(frontier)
+                discarded = True
+                worst_discarded = max(worst_discarded, worst.prob)
+    leaves.sort(key=lambda leaf: -leaf.prob)  # stable; only walked leaves can be out of order
+    # the most likely partial path not followed to its end, discarded or still waiting
+    bound = max([worst_discarded] + [path.prob for _, path in frontier])
+    left_out = discarded or bool(frontier)
+    exact = not left_out or (len(leaves) == max_paths and bound <= leaves[-1].prob)
+    return leaves, left_out, exact
+
+
+def predict_states_np(
+    xy,
+    indptr,
+    indices,
+    lengths,
+    prev,
+    nxt,
+    offset,
+    length,
+    distance,
+    u_turns,
+    max_paths,
+    max_frontier,
+    max_expansions,
+    out_xy,
+    out_prob,
+    out_count,
+    out_prev,
+    out_next,
+    out_offset,
+    out_mass,
+    out_exact,
+):
+    """Pure-Python twin of ``_kernels.prediction.predict_states_nb``: same arguments and output."""
+    for j in range(prev.shape[0]):
+        root = _Path(int(prev[j]), int(nxt[j]), length[j], offset[j], distance, 1.0, 0)
+        leaves, left_out, exact = _enumerate(
+            indptr, indices, lengths, root, u_turns, max_paths, max_frontier, max_expansions
+        )
+        probs = [leaf.prob for leaf in leaves]
+        mass = 0.0
+        for p in probs:  # in order, as the kernel does
+            mass += p
+        if left_out:
+            probs = [p / mass for p in probs] if mass > 0.0 else [1.0 / len(leaves)] * len(leaves)
+        base = j * max_paths
+        for k, (leaf, p) in enumerate(zip(leaves, probs, strict=True)):
+            s = leaf.offset + leaf.remaining
+            f = s / leaf.length
+            a, b = xy[leaf.prev], xy[leaf.next]
+            out_xy[base + k] = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f)
+            out_prob[base + k] = p
+            out_prev[base + k] = leaf.prev
+            out_next[base + k] = leaf.next
+            out_offset[base + k] = s
+        pad = slice(base + len(leaves), base + max_paths)
+        out_xy[pad] = np.nan
+        out_prob[pad] = 0.0
+        out_prev[pad] = -1
+        out_next[pad] = -1
+        out_offset[pad] = np.nan
+        out_count[j] = len(leaves)
+        out_mass[j] = mass
+        out_exact[j] = exact
+
+
+def predict_np(
+    xy,
+    indptr,
+    indices,
+    lengths,
+    prev,
+    nxt,
+    offset,
+    length,
+    distance,
+    u_turns,
+    max_paths,
+    out_xy,
+    out_prob,
+    out_count,
+):
+    """Pure-Python twin of ``_kernels.prediction.predict_nb``: same arguments, same output.
+
+    Uses the default frontier capacity and expansion budget (:func:`default_frontier`,
+    :func:`default_expansions`).
+    """
+    n = prev.shape[0]
+    max_frontier = default_frontier(max_paths)
+    predict_states_np(
+        xy,
+        indptr,
+        indices,
+        lengths,
+        prev,
+        nxt,
+        offset,
+        length,
+        distance,
+        u_turns,
+        max_paths,
+        max_frontier,
+        default_expansions(max_frontier),
+        out_xy,
+        out_prob,
+        out_count,
+        np.empty(n * max_paths, dtype=np.int64),
+        np.empty(n * max_paths, dtype=np.int64),
+        np.empty(n * max_paths),
+        np.empty(n),
+        np.empty(n, dtype=np.bool_),
+    )

@@ -1,0 +1,549 @@
+"""h-step prediction on the graph (SPEC.md section 6, hchp), against hand results,
+an independent path enumerator, the real motion kernel and its own twin."""
+
+import doctest
+from collections import defaultdict
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import stats
+
+from ctograph import prediction, targets
+from ctograph._kernels.prediction import predict_nb, predict_states_nb
+from ctograph.graph import delaunay, from_edges
+from ctograph.prediction import Prediction, predict, predict_np, predict_states_np
+from ctograph.targets import TargetState
+
+# --------------------------------------------------------------------------------------
+# Tiny graphs (answers by hand) and helpers
+
+
+def star3():
+    """Centre 0 at (0, 0); leaves 1 (-1.5, 0), 2 (3, 0), 3 (0, 3): degree 3 at the centre."""
+    return from_edges([[0, 0], [-1.5, 0], [3, 0], [0, 3]], [[0, 1], [0, 2], [0, 3]])
+
+
+def path3():
+    """0 (0, 0) --1-- 1 (1, 0) --2-- 2 (3, 0): vertex 1 has degree 2, the ends degree 1."""
+    return from_edges([[0, 0], [1, 0], [3, 0]], [[0, 1], [1, 2]])
+
+
+def triangle():
+    """0 (0, 0), 1 (3, 0), 2 (0, 4): sides 3, 4, 5, every vertex of degree 2."""
+    return from_edges([[0, 0], [3, 0], [0, 4]], [[0, 1], [1, 2], [0, 2]])
+
+
+def spider():
+    """A star with a degree-2 arm: centre 0, arm 0 -1.3- 1 -2.9- 4, leaves 2 (2.2), 3 (2.5)."""
+    xy = [[0, 0], [-1.3, 0], [2.2, 0], [0, 2.5], [-1.3, -2.9]]
+    return from_edges(xy, [[0, 1], [1, 4], [0, 2], [0, 3]])
+
+
+def delaunay40(seed=3):
+    return delaunay(40, 150.0, 150.0, np.random.default_rng(seed))
+
+
+def state(graph, prev, nxt, offset):
+    """TargetState of targets on edges prev -> nxt at the given offsets."""
+    prev = np.atleast_1d(np.asarray(prev, dtype=np.int64))
+    nxt = np.atleast_1d(np.asarray(nxt, dtype=np.int64))
+    length = np.array([graph.lengths[graph.slot(u, v)] for u, v in zip(prev, nxt, strict=True)])
+    offset = np.broadcast_to(np.asarray(offset, dtype=float), prev.shape).copy()
+    return TargetState(prev, nxt, offset, length, np.zeros(prev.shape, dtype=np.int64))
+
+
+def repeat(s: TargetState, n: int) -> TargetState:
+    """n copies of every target of ``s`` (copy i of target j at index j * n + i)."""
+    return TargetState(*(np.repeat(a, n) for a in (s.prev, s.next, s.offset, s.length)),
+                       np.zeros(s.n_targets * n, dtype=np.int64))  # fmt: skip
+
+
+def random_tree(n, rng):
+    """A random tree on n points in [0, 150]^2: many degree-1 vertices."""
+    xy = rng.uniform(0, 150, size=(n, 2))
+    parents = [int(rng.integers(0, i)) for i in range(1, n)]
+    return from_edges(xy, [[i, p] for i, p in zip(range(1, n), parents, strict=True)])
+
+
+def naive_paths(graph, u, v, s, length, distance, u_turns):
+    """Every end point of travelling ``distance`` from (u, v, s), by plain recursion.
+
+    Independent of the code under test: yields (vertex sequence, prev, next,
+    offset, probability) per sequence of branch choices.
+    """
+
+    def neighbours(vertex):
+        return graph.indices[graph.indptr[vertex] : graph.indptr[vertex + 1]]
+
+    def arrive(seq, came_from, vertex, left, prob):
+        nbrs = list(neighbours(vertex))
+        if not u_turns and len(nbrs) > 1:
+            nbrs.remove(came_from)
+        for w in nbrs:
+            edge = graph.lengths[graph.slot(vertex, w)]
+            if left < edge:
+                yield seq + [w], vertex, w, left, prob / len(nbrs)
+            else:
+                yield from arrive(seq + [w], vertex, w, left - edge, prob / len(nbrs))
+
+    if s + distance < length:
+        yield [u, v], u, v, s + distance, 1.0
+    else:
+        yield from arrive([u, v], u, v, distance - (length - s), 1.0)
+
+
+def walked(graph, seq, s, end_offset):
+    """Length of the walk along vertex sequence ``seq`` from offset s to end_offset."""
+    total = -s
+    for a, b in zip(seq[:-2], seq[1:-1], strict=True):
+        total += graph.lengths[graph.slot(a, b)]
+    return total + end_offset
+
+
+def rows(p: Prediction, j: int):
+    """Target j's points as a list of (prev, next, offset, prob) tuples."""
+    r = p.rows(j)
+    return list(zip(p.prev[r].tolist(), p.next[r].tolist(), p.offset[r].tolist(),
+                    p.prob[r].tolist(), strict=True))  # fmt: skip
+
+
+FIELDS = ("xy", "prob", "count", "prev", "next", "offset", "mass", "exact")
+
+
+def assert_same(a: Prediction, b: Prediction):
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.dtype == y.dtype, name
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
+
+
+# --------------------------------------------------------------------------------------
+# Worked out by hand
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_three_ways_at_a_degree_3_vertex(backend):
+    # 1 unit before the centre (offset 0.5 of 1.5 on 1 -> 0), distance 2: 1 unit along
+    # each of the three edges out of the centre, 1/3 each
+    p = predict(star3(), state(star3(), 1, 0, 0.5), speed=0.5, horizon=4, backend=backend)
+    assert p.count[0] == 3 and p.exact[0] and p.mass[0] == 1.0
+    assert sorted(rows(p, 0)) == [(0, 1, 1.0, 1 / 3), (0, 2, 1.0, 1 / 3), (0, 3, 1.0, 1 / 3)]
+    xy, prob = p.points(0)
+    assert np.allclose(xy, [[-1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # CSR order of the centre
+    assert prob.sum() == 1.0
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_no_u_turn_leaves_two_ways(backend):
+    p = predict(star3(), state(star3(), 1, 0, 0.5), 0.5, 4, u_turns=False, backend=backend)
+    assert sorted(rows(p, 0)) == [(0, 2, 1.0, 0.5), (0, 3, 1.0, 0.5)]
+
+
+@pytest.mark.parametrize("u_turns", [True, False])
+def test_degree_one_vertex_forces_the_turn(u_turns):
+    # on 1 -> 2 at 1.5 of 2 (0.5 before the end), distance 1: back 0.5 along 2 -> 1
+    g = path3()
+    p = predict(g, state(g, 1, 2, 1.5), 1.0, 1, u_turns=u_turns)
+    assert rows(p, 0) == [(2, 1, 0.5, 1.0)]
+    assert np.allclose(p.points(0)[0], [[2.5, 0.0]])
+
+
+def test_carry_over_through_several_vertices():
+    # 0.5 to vertex 2 (forced back), 2 along 2 -> 1, then 0.75 left at vertex 1 (degree 2)
+    g = path3()
+    s = state(g, 1, 2, 1.5)
+    with_turns = predict(g, s, 3.25, 1, u_turns=True)
+    assert sorted(rows(with_turns, 0)) == [(1, 0, 0.75, 0.5), (1, 2, 0.75, 0.5)]
+    without = predict(g, s, 3.25, 1, u_turns=False)
+    assert rows(without, 0) == [(1, 0, 0.75, 1.0)]
+
+
+def test_triangle_without_u_turns_is_deterministic_and_with_them_binary():
+    g = triangle()
+    s = state(g, 0, 1, 1.0)  # 2 before vertex 1; sides 3 (0-1), 5 (1-2), 4 (2-0)
+    assert rows(predict(g, s, 1.0, 9, u_turns=False), 0) == [(2, 0, 2.0, 1.0)]
+    # with U-turns, 7 left at vertex 1: to 0 (3, then 4 left: to 1 (3, then 1 left) or
+    # exactly to 2 (4)), or to 2 (5, then 2 left: to 0 or to 1)
+    p = predict(g, s, 1.0, 9, u_turns=True)
+    assert sorted(rows(p, 0)) == [
+        (1, 0, 1.0, 1 / 8),
+        (1, 2, 1.0, 1 / 8),
+        (2, 0, 0.0, 1 / 8),
+        (2, 0, 2.0, 1 / 4),
+        (2, 1, 0.0, 1 / 8),
+        (2, 1, 2.0, 1 / 4),
+    ]
+
+
+def test_reaching_a_vertex_exactly_passes_it():
+    # exactly at vertex 0 after distance 2: it has picked its next edge, offset 0
+    g = star3()
+    p = predict(g, state(g, 1, 0, 0.5), 1.0, 1)
+    assert sorted(rows(p, 0)) == [(0, 1, 0.0, 1 / 3), (0, 2, 0.0, 1 / 3), (0, 3, 0.0, 1 / 3)]
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_cap_keeps_the_first_generated_among_equals_and_renormalises(backend):
+    g = star3()
+    p = predict(g, state(g, 1, 0, 0.5), 0.5, 4, max_paths=2, backend=backend)
+    assert rows(p, 0) == [(0, 1, 1.0, 0.5), (0, 2, 1.0, 0.5)]
+    assert p.mass[0] == 2 / 3 and p.exact[0]
+    one = predict(g, state(g, 1, 0, 0.5), 0.5, 4, max_paths=1, backend=backend)
+    assert rows(one, 0) == [(0, 1, 1.0, 1.0)] and one.mass[0] == 1 / 3
+
+
+def test_cap_keeps_the_most_likely_not_the_first_generated():
+    # spider: from leaf 2, 0.3 before the centre, distance 2: 1.7 left at the centre.
+    # The arm (first in CSR order) passes vertex 1 and splits in two (1/6 each); the
+    # leaves 2 and 3 are reached directly (1/3 each) and are the two kept
+    g = spider()
+    s = state(g, 2, 0, 1.9)
+    full = predict(g, s, 2.0, 1)
+    assert [(a, b) for a, b, *_ in rows(full, 0)] == [(0, 2), (0, 3), (1, 0), (1, 4)]
+    assert full.prob[:4] == pytest.approx([1 / 3, 1 / 3, 1 / 6, 1 / 6])
+    top = predict(g, s, 2.0, 1, max_paths=2)
+    assert [(a, b) for a, b, *_ in rows(top, 0)] == [(0, 2), (0, 3)]
+    assert top.exact[0] and top.mass[0] == pytest.approx(2 / 3)
+
+
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_horizon_zero_is_the_current_position(backend):
+    g = delaunay40()
+    s = targets.place(g, 24, np.random.default_rng(0))
+    for speed, horizon in [(0.5, 0), (0.0, 7)]:
+        p = predict(g, s, speed, horizon, backend=backend)
+        assert np.array_equal(p.count, np.ones(24, dtype=np.int64))
+        first = np.arange(24) * p.max_paths
+        assert np.array_equal(p.prob[first], np.ones(24))
+        assert np.array_equal(p.prev[first], s.prev) and np.array_equal(p.next[first], s.next)
+        assert np.array_equal(p.offset[first], s.offset)
+        assert np.array_equal(p.xy[first], targets.positions(g, s))
+        assert p.exact.all() and np.array_equal(p.mass, np.ones(24))
+
+
+def test_padding_rows():
+    g = star3()
+    p = predict(g, state(g, [1, 2], [0, 0], [0.5, 1.0]), 0.5, 4, max_paths=5)
+    assert p.xy.shape == (10, 2) and p.prob.shape == (10,) and p.count.tolist() == [3, 3]
+    pad = np.r_[3:5, 8:10]
+    assert np.isnan(p.xy[pad]).all() and np.isnan(p.offset[pad]).all()
+    assert (p.prob[pad] == 0).all() and (p.prev[pad] == -1).all() and (p.next[pad] == -1).all()
+
+
+def test_prediction_helpers():
+    g = star3()
+    p = predict(g, state(g, [1, 2], [0, 0], [0.5, 1.0]), 0.5, 4, max_paths=5)
+    assert p.n_targets == 2 and p.rows(1) == slice(5, 8)
+    xy, prob = p.points(1)
+    assert xy.shape == (3, 2) and prob.shape == (3,)
+    with pytest.raises(IndexError):
+        p.points(2)
+    assert "n_targets=2" in repr(p) and "max_paths=5" in repr(p)
+
+
+def test_module_examples_run():
+    assert doctest.testmod(prediction).failed == 0
+
+
+# --------------------------------------------------------------------------------------
+# Validation at the public entry point
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"horizon": -1}, "horizon"),
+        ({"horizon": 1.5}, "horizon"),
+        ({"horizon": True}, "horizon"),
+        ({"speed": -0.1}, "speed"),
+        ({"speed": float("nan")}, "speed"),
+        ({"speed": float("inf")}, "speed"),
+        ({"max_paths": 0}, "max_paths"),
+        ({"u_turns": "yes"}, "u_turns"),
+        ({"backend": "cuda"}, "backend"),
+        ({"max_frontier": 0}, "max_frontier"),
+        ({"max_expansions": -1}, "max_expansions"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(kwargs, name):
+    g = star3()
+    args = {"speed": 0.5, "horizon": 4} | kwargs
+    with pytest.raises(ValueError, match=rf"^{name}=.*must be"):
+        predict(g, state(g, 1, 0, 0.5), **args)
+
+
+def test_bad_state_is_refused():
+    g = star3()
+    s = state(g, [1, 2], [0, 0], 0.5)
+    s.offset = s.offset[:1]
+    with pytest.raises(ValueError, match="shape"):
+        predict(g, s, 0.5, 4)
+    with pytest.raises(ValueError, match="state"):
+        predict(g, object(), 0.5, 4)
+
+
+# --------------------------------------------------------------------------------------
+# Invariants, against an independent enumeration
+
+
+@st.composite
+def worlds(draw, max_vertices=40, max_leaves=1000):
+    """A random graph (Delaunay or tree), 1-4 targets on it, a distance and u_turns.
+
+    The distance is up to 5 mean edge lengths, halved while some target has more
+    than ``max_leaves`` end points, so that plain enumeration stays cheap.
+    """
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(4, max_vertices))
+    g = delaunay(n, 150.0, 150.0, rng) if draw(st.booleans()) else random_tree(n, rng)
+    s = targets.place(g, draw(st.integers(1, 4)), rng)
+    distance = draw(st.floats(0.0, 5.0)) * g.lengths.mean()
+    u_turns = draw(st.booleans())
+    while True:
+        size = predict(g, s, distance, 1, u_turns, max_leaves + 1, max_frontier=10**5,
+                       max_expansions=10**6)  # fmt: skip
+        if (size.count <= max_leaves).all():
+            return g, s, distance, u_turns
+        distance /= 2
+
+
+SLOW = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SLOW
+@given(worlds(), st.integers(1, 40))
+def test_probabilities_sum_to_one(world, max_paths):
+    g, s, distance, u_turns = world
+    p = predict(g, s, distance, 1, u_turns, max_paths)
+    assert ((1 <= p.count) & (p.count <= max_paths)).all()
+    for j in range(s.n_targets):
+        xy, prob = p.points(j)
+        assert abs(prob.sum() - 1.0) < 1e-12
+        assert (prob > 0).all() and (np.diff(prob) <= 0).all()  # most likely first
+        assert np.isfinite(xy).all()
+
+
+def _expected(g, s, j, distance, u_turns):
+    u, v, off, length = int(s.prev[j]), int(s.next[j]), s.offset[j], s.length[j]
+    return list(naive_paths(g, u, v, off, length, distance, u_turns))
+
+
+def _key(prev, nxt, offset):
+    return (prev, nxt, round(offset, 9))
+
+
+@SLOW
+@given(worlds(max_vertices=25), st.integers(1, 30))
+def test_every_point_is_on_the_graph_at_exactly_distance(world, max_paths):
+    g, s, distance, u_turns = world
+    p = predict(g, s, distance, 1, u_turns, max_paths=max_paths)
+    for j in range(s.n_targets):
+        paths = _expected(g, s, j, distance, u_turns)
+        for seq, _a, _b, offset, _ in paths:  # the reference walks exactly `distance`
+            assert walked(g, seq, s.offset[j], offset) == pytest.approx(distance, abs=1e-9)
+        raw = defaultdict(list)
+        for _, a, b, offset, prob in paths:
+            raw[_key(a, b, offset)].append(prob)
+        r = p.rows(j)
+        for a, b, offset, xy in zip(p.prev[r], p.next[r], p.offset[r], p.xy[r], strict=True):
+            length = g.lengths[g.slot(a, b)]  # (a, b) is an edge ...
+            assert 0.0 <= offset < length  # ... and the point lies on it, at offset from a
+            assert np.hypot(*(xy - g.xy[a])) == pytest.approx(offset, abs=1e-9)
+            assert np.hypot(*(xy - g.xy[b])) == pytest.approx(length - offset, abs=1e-9)
+            assert _key(a, b, offset) in raw  # ... and it is a true end point
+        kept = sorted(p.prob[r] * p.mass[j])
+        if len(paths) <= max_paths:  # all of them, with their exact probabilities
+            assert p.count[j] == len(paths) and p.exact[j]
+            assert kept == pytest.approx(sorted(prob for *_, prob in paths), rel=1e-12, abs=0)
+            assert p.mass[j] == pytest.approx(1.0, abs=1e-12)
+        else:  # the most likely max_paths of them
+            assert p.count[j] == max_paths
+            best = sorted(prob for *_, prob in paths)[-max_paths:]
+            assert kept == pytest.approx(best, rel=1e-12, abs=0)
+
+
+@SLOW
+@given(worlds(max_vertices=25), st.integers(1, 12), st.integers(1, 16), st.integers(0, 20))
+def test_points_stay_true_when_the_frontier_or_budget_binds(world, max_paths, frontier, budget):
+    g, s, distance, u_turns = world
+    p = predict(g, s, distance, 1, u_turns, max_paths, max_frontier=frontier,
+                max_expansions=budget)  # fmt: skip
+    for j in range(s.n_targets):
+        paths = _expected(g, s, j, distance, u_turns)
+        raw = defaultdict(list)
+        for _, a, b, offset, prob in paths:
+            raw[_key(a, b, offset)].append(prob)
+        r = p.rows(j)
+        for a, b, offset, prob in zip(p.prev[r], p.next[r], p.offset[r], p.prob[r], strict=True):
+            # a true end point, with its true path probability before renormalisation
+            true = raw[_key(a, b, offset)]
+            assert any(q == pytest.approx(prob * p.mass[j], rel=1e-12, abs=0) for q in true)
+        assert abs(p.prob[r].sum() - 1.0) < 1e-12
+        if p.exact[j]:  # certified: a most likely set
+            best = sorted(prob for *_, prob in paths)[-int(p.count[j]) :]
+            assert sorted(p.prob[r] * p.mass[j]) == pytest.approx(best, rel=1e-12, abs=0)
+
+
+def test_underflowing_probabilities_fall_back_to_uniform():
+    # over 1074 passes of a degree-2 vertex with U-turns: the products underflow to 0
+    g = path3()
+    p = predict(g, state(g, 0, 1, 0.5), 3.0, 1100, max_paths=4, max_expansions=50)
+    assert p.mass[0] == 0.0 and not p.exact[0]
+    assert np.array_equal(p.prob[:4], np.full(4, 0.25))
+
+
+# --------------------------------------------------------------------------------------
+# Against the real motion kernel (Monte Carlo)
+
+N_DRAWS = 20_000  # per case, in 4 streams of 5000
+ALPHA = 1e-6  # chance that a correct prediction fails a case
+
+
+def monte_carlo(graph, s, speed, horizon, u_turns, n=N_DRAWS, keys=(11, 12, 13, 14)):
+    """End states of n independent runs of ``targets.advance`` from each target of s."""
+    ends = []
+    for key in keys:
+        copies = repeat(s, n // len(keys))
+        for _ in range(horizon):
+            targets.advance(graph, copies, speed, u_turns, key=key)
+        ends.append(copies)
+    return [
+        np.concatenate([getattr(c, name).reshape(s.n_targets, -1) for c in ends], axis=1)
+        for name in ("prev", "next", "offset")
+    ]
+
+
+def agreement(p: Prediction, j, prev, nxt, offset):
+    """(number of MC ends matching no predicted point, chi-square p-value) for target j.
+
+    Simulated ends are matched to predicted points on the same edge within 1e-7
+    (the simulation adds up h steps, the prediction travels RV * h at once).
+    """
+    groups = defaultdict(float)  # coincident predicted points merged
+    for a, b, off, prob in rows(p, j):
+        groups[_key(a, b, off)] += prob
+    keys = np.array(list(groups), dtype=float).reshape(-1, 3)
+    match = (prev[:, None] == keys[:, 0]) & (nxt[:, None] == keys[:, 1])
+    match &= np.abs(offset[:, None] - keys[:, 2]) < 1e-7
+    unmatched = int((~match.any(axis=1)).sum())
+    observed = np.bincount(match.argmax(axis=1)[match.any(axis=1)], minlength=len(keys))
+    expected = np.array(list(groups.values())) * len(prev)
+    small = expected < 5  # pool cells too small for the chi-square approximation
+    if small.any():
+        observed = np.r_[observed[~small], observed[small].sum()]
+        expected = np.r_[expected[~small], expected[small].sum()]
+    if len(expected) == 1:
+        return unmatched, 1.0
+    chi2 = float(((observed - expected) ** 2 / expected).sum())
+    return unmatched, float(stats.chi2.sf(chi2, len(expected) - 1))
+
+
+CASES = [
+    # graph, (prev, next, offset), speed, horizon
+    (star3, (1, 0, 0.37), 0.45, 9),
+    (path3, (1, 2, 1.3), 0.55, 11),
+    (triangle, (0, 1, 1.1), 0.8, 14),
+    (spider, (4, 1, 0.9), 0.6, 12),
+]
+
+
+@pytest.mark.parametrize("u_turns", [True, False])
+@pytest.mark.parametrize(("make", "start", "speed", "horizon"), CASES)
+def test_matches_monte_carlo_on_small_graphs(make, start, speed, horizon, u_turns):
+    g = make()
+    s = state(g, *start)
+    p = predict(g, s, speed, horizon, u_turns, max_paths=512)
+    assert p.exact[0] and p.count[0] < 512 and p.mass[0] == pytest.approx(1.0, abs=1e-12)
+    prev, nxt, offset = monte_carlo(g, s, speed, horizon, u_turns)
+    unmatched, pvalue = agreement(p, 0, prev[0], nxt[0], offset[0])
+    assert unmatched == 0  # every simulated end is a predicted point
+    assert pvalue > ALPHA  # and the frequencies fit the probabilities
+
+
+@pytest.mark.parametrize("u_turns", [True, False])
+def test_matches_monte_carlo_on_a_delaunay_graph(u_turns):
+    g = delaunay40()
+    s = targets.place(g, 4, np.random.default_rng(42))
+    p = predict(g, s, 1.0, 40, u_turns, max_paths=512)
+    assert p.exact.all() and (p.count < 512).all() and (p.count > 1).any()
+    prev, nxt, offset = monte_carlo(g, s, 1.0, 40, u_turns)
+    for j in range(s.n_targets):
+        unmatched, pvalue = agreement(p, j, prev[j], nxt[j], offset[j])
+        assert unmatched == 0 and pvalue > ALPHA
+
+
+def test_monte_carlo_check_detects_a_wrong_rule():
+    # the check has power: predicting with U-turns what moves without them fails it
+    g = star3()
+    s = state(g, 1, 0, 0.37)
+    p = predict(g, s, 0.45, 9, u_turns=True, max_paths=512)
+    prev, nxt, offset = monte_carlo(g, s, 0.45, 9, u_turns=False)
+    unmatched, pvalue = agreement(p, 0, prev[0], nxt[0], offset[0])
+    assert pvalue < ALPHA
+    # and so does a wrong distance
+    p = predict(g, s, 0.45, 10, u_turns=False, max_paths=512)
+    assert agreement(p, 0, prev[0], nxt[0], offset[0])[0] == N_DRAWS
+
+
+@pytest.mark.parametrize("u_turns", [True, False])
+def test_one_step_reproduces_the_motion_kernel_bit_for_bit(u_turns):
+    g = delaunay40()
+    s = targets.place(g, 24, np.random.default_rng(7))
+    speed = 25.0  # long enough to pass one or more vertices often
+    p = predict(g, s, speed, 1, u_turns, max_paths=512)
+    assert p.exact.all() and (p.count < 512).all() and (p.count > 1).any()
+    copies = repeat(s, 200)
+    targets.advance(g, copies, speed, u_turns, key=99)
+    where = targets.positions(g, copies)
+    for i in range(copies.n_targets):
+        j = i // 200
+        r = p.rows(j)
+        hit = (p.prev[r] == copies.prev[i]) & (p.next[r] == copies.next[i])
+        hit &= p.offset[r] == copies.offset[i]
+        assert hit.sum() >= 1
+        assert np.array_equal(p.xy[r][hit][0], where[i])
+
+
+# --------------------------------------------------------------------------------------
+# The compiled kernel and its pure-Python twin
+
+
+@SLOW
+@given(worlds(), st.integers(1, 24), st.integers(1, 48), st.integers(0, 60))
+def test_kernel_and_twin_agree_exactly(world, max_paths, frontier, budget):
+    g, s, distance, u_turns = world
+    common = dict(u_turns=u_turns, max_paths=max_paths, max_frontier=frontier,
+                  max_expansions=budget)  # fmt: skip
+    a = predict(g, s, distance, 1, backend="numba", **common)
+    b = predict(g, s, distance, 1, backend="numpy", **common)
+    assert_same(a, b)
+
+
+@settings(max_examples=15, deadline=None)
+@given(worlds(), st.integers(1, 16))
+def test_default_kernels_agree_exactly(world, max_paths):
+    g, s, distance, u_turns = world
+    n = s.n_targets
+    outs = []
+    for kernel in (predict_nb, predict_np):
+        out = (np.full((n * max_paths, 2), 7.0), np.full(n * max_paths, 7.0),
+               np.full(n, 7, dtype=np.int64))  # fmt: skip
+        kernel(g.xy, g.indptr, g.indices, g.lengths, s.prev, s.next, s.offset, s.length,
+               distance, u_turns, max_paths, *out)  # fmt: skip
+        outs.append(out)
+    for x, y in zip(*outs, strict=True):
+        assert np.array_equal(x, y, equal_nan=True)
+    ref = predict(g, s, distance, 1, u_turns, max_paths)  # the wrapper, same defaults
+    assert np.array_equal(outs[0][0], ref.xy, equal_nan=True)
+    assert np.array_equal(outs[0][1], ref.prob) and np.array_equal(outs[0][2], ref.count)
+
+
+def test_states_kernels_are_the_documented_twins():
+    assert predict_states_np.__doc__ and "predict_states_nb" in predict_states_np.__doc__
+    assert (
+        predict_states_nb.py_func.__code__.co_varnames[:21]
+        == (predict_states_np.__code__.co_varnames[:21])
+    )
