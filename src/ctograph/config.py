@@ -20,7 +20,7 @@ from ctograph.constraints import Boolean, ConfigError, Interval, Options, check
 
 __all__ = ["ConfigError", "Scenario", "ALIASES", "DEFAULT_ALGORITHM"]
 
-DEFAULT_ALGORITHM = "hold"
+DEFAULT_ALGORITHM = "hchp"
 
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
@@ -75,7 +75,7 @@ class Scenario:
         T, number of simulated steps.
     u_turns : bool, default True
         Whether a target may pick the vertex it came from (degree > 1).
-    algorithm : str, default "hold"
+    algorithm : str, default "hchp"
         Registered controller name (``ctograph.controllers.available()``).
     params : dict, default {}
         Controller parameters overriding the controller's defaults.
