@@ -236,20 +236,13 @@ def controllers() -> None:
             typer.echo(f"    {key} = {p.default!r}  ({p.constraint.describe()}) {p.doc}")
 
 
-def _register_extensions() -> None:
-    import importlib
+def _register_experiments() -> None:
+    from ctograph.experiments.commands import register
 
-    for module in ("ctograph.experiments.commands", "ctograph.bound_cli"):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name is None or not module.startswith(exc.name):
-                raise
-            continue
-        mod.register(app)
+    register(app)
 
 
-_register_extensions()
+_register_experiments()
 
 
 def _one_line(message: str) -> str:

@@ -8,6 +8,7 @@ imports it. Imports are lazy, so ``import ctograph.experiments`` is cheap.
 - :func:`run_sweep` runs what a store lacks (local processes or Dask)
 - :func:`load` reads a store's rows as a pandas DataFrame
 - :class:`Results`, :func:`write_report`: the Table 1 report, paired statistics
+- :func:`world_bound`, :func:`compute_bounds`: the exact ceiling rho* of each world
 """
 
 _EXPORTS = {
@@ -23,6 +24,9 @@ _EXPORTS = {
     "run_sweep": "runner",
     "Results": "report",
     "write_report": "report",
+    "world_bound": "bounds",
+    "compute_bounds": "bounds",
+    "read_bounds": "bounds",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -2,7 +2,9 @@
 
 - ``figures/<parameter>.png``, one per section: rho against the swept
   parameter, one line per controller with sd error bars; ours solid, the
-  published values (when the sweep compares) dashed in the same colour.
+  published values (when the sweep compares) dashed in the same colour; when
+  the store holds the bounds of its worlds, rho* as a grey line (mean over
+  seeds) and the start-aware rho*-start as a dotted grey one.
 - ``figures/paired.png``: the paired differences of adjacent controllers with
   their 95 % intervals, one panel per section.
 """
@@ -88,6 +90,11 @@ def plot_section(results: Results, section, path) -> Path:
                     nudge(x[order], k, -1), pm, yerr=ps, color=color, ls="--", marker="s", ms=3,
                     lw=1.0, capsize=2, alpha=0.75, label=f"{ctrl.label} (paper)",
                 )  # fmt: skip
+    if results.has_bounds:
+        for start, ls, label in ((False, "-", "rho* (bound)"), (True, ":", "rho*-start")):
+            bound = results.bound_stats(start=start)[1][cells[order]]
+            ax.plot(x[order], bound, color="0.45", ls=ls, lw=1.8, marker="^" if not start
+                    else None, ms=4, label=label, zorder=1)  # fmt: skip
     ax.set_xlabel(section_title(section.parameter))
     ax.set_ylabel("rho = ANOT / M")
     _x_axis(ax, x, section.values, labels)

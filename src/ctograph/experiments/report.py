@@ -12,6 +12,15 @@ order (the paper's ranking kmeans -> hc -> hch -> hchp for Table 1), the mean
 over seeds of rho(upper) - rho(lower) with a 95 % Student-t interval. A cell
 whose interval lies below 0 is one where the paper's ordering is reversed in ours,
 one whose interval contains 0 one where ours does not resolve it.
+
+When the store also holds the bounds of its worlds (``DIR/bounds``, written by
+``ctograph bound DIR``; :mod:`ctograph.experiments.bounds`), every section
+gains the rows rho* (the exact ceiling with teleporting observers) and
+rho*-start (the start-aware one), mean ± sd over seeds, and every controller a
+row ``share``: the mean over seeds of rho / rho*-start, taken per world (the
+same cell and seed, hence the same targets), with its sd. rho*-start is the
+tighter of the two provable ceilings, so a share is at most 1. Without stored
+bounds the report is exactly what it was.
 """
 
 from __future__ import annotations
@@ -52,6 +61,9 @@ MARK_ORDER = "†"  # ours not above the previous controller
 MARK_REVERSED = "✗"
 MARK_UNRESOLVED = "~"
 DASH = "–"
+#: Labels of the bound rows (``controller`` column of report.csv).
+BOUND_LABEL = "rho*"
+BOUND_START_LABEL = "rho*-start"
 
 
 def section_title(parameter: str) -> str:
@@ -70,6 +82,11 @@ class Results:
         NaN where a run is not stored (an interrupted sweep).
     versions : tuple of str
         ctograph versions that produced the rows.
+    rho_star, rho_star_start : ndarray of shape (n_cells, n_seeds), or None
+        The bounds of each world (:mod:`ctograph.experiments.bounds`); NaN where
+        not stored, None when no bound is stored at all.
+    bound_versions : tuple of str
+        ctograph versions that produced the bounds.
     """
 
     sweep: Sweep
@@ -77,10 +94,18 @@ class Results:
     anot: np.ndarray
     wall_seconds: np.ndarray
     versions: tuple[str, ...]
+    rho_star: np.ndarray | None = None
+    rho_star_start: np.ndarray | None = None
+    bound_versions: tuple[str, ...] = ()
 
     @classmethod
-    def from_table(cls, sweep: Sweep, table) -> Results:
-        """From a store's rows (a pyarrow Table or a pandas DataFrame)."""
+    def from_table(cls, sweep: Sweep, table, bounds=None) -> Results:
+        """From a store's rows (a pyarrow Table or a pandas DataFrame).
+
+        ``bounds``, optional: the bound rows of the sweep's worlds (columns
+        ``cell_key``, ``seed``, ``rho_star``, ``rho_star_start``, ``version``),
+        as from :func:`ctograph.experiments.bounds.read_bounds`.
+        """
         shape = (len(sweep.cells), len(sweep.controllers), len(sweep.seeds))
         arrays = {name: np.full(shape, np.nan) for name in ("rho", "anot", "wall_seconds")}
         seed_index = {s: i for i, s in enumerate(sweep.seeds)}
@@ -94,15 +119,47 @@ class Results:
             for name, arr in arrays.items():
                 arr[at] = cols[name][i]
         versions = tuple(sorted(set(cols["version"])))
-        return cls(sweep, versions=versions, **arrays)
+        extra = _bound_arrays(sweep, bounds) if bounds is not None else {}
+        return cls(sweep, versions=versions, **arrays, **extra)
 
     @classmethod
     def from_store(cls, root) -> Results:
-        """Read the sweep and its rows from a store directory."""
+        """Read the sweep, its rows and its stored bounds (if any) from a store directory."""
         from ctograph.experiments.store import RUNS, _read_sorted, read_sweep
 
         sweep = read_sweep(root)
-        return cls.from_table(sweep, _read_sorted(Path(root) / RUNS, sweep))
+        bounds = None
+        if (Path(root) / "bounds").is_dir():
+            from ctograph.experiments.bounds import read_bounds
+
+            bounds = read_bounds(root, sweep)
+        return cls.from_table(sweep, _read_sorted(Path(root) / RUNS, sweep), bounds=bounds)
+
+    @property
+    def has_bounds(self) -> bool:
+        """Whether the bound of at least one world is stored."""
+        return self.rho_star is not None and bool(np.isfinite(self.rho_star).any())
+
+    @property
+    def n_bounds(self) -> int:
+        """Worlds (cell, seed) whose bound is stored."""
+        return int(np.isfinite(self.rho_star).sum()) if self.rho_star is not None else 0
+
+    def bound_stats(self, start: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(n, mean, sd) of rho* (``start=True``: rho*-start) per cell; sd with ddof = 1."""
+        x = self.rho_star_start if start else self.rho_star
+        if x is None:
+            x = np.full((len(self.sweep.cells), len(self.sweep.seeds)), np.nan)
+        return _stats(x)
+
+    def share(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(n, mean, sd) over seeds of rho / rho*-start per (cell, controller), per world."""
+        if self.rho_star_start is None:
+            return _stats(np.full(self.rho.shape, np.nan))
+        ceiling = self.rho_star_start[:, None, :]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.where(ceiling > 0, self.rho / ceiling, np.nan)
+        return _stats(ratio)
 
     @property
     def n_stored(self) -> int:
@@ -127,6 +184,25 @@ class Results:
             return self.sweep.sections
         cells = self.sweep.cells
         return (Section("cell", tuple(c.label for c in cells), tuple(c.index for c in cells)),)
+
+
+def _bound_arrays(sweep: Sweep, bounds) -> dict[str, Any]:
+    shape = (len(sweep.cells), len(sweep.seeds))
+    out = {name: np.full(shape, np.nan) for name in ("rho_star", "rho_star_start")}
+    cols = _columns(bounds, ("cell_key", "seed", "rho_star", "rho_star_start", "version"))
+    cell_index = {c.key: c.index for c in sweep.cells}
+    seed_index = {s: i for i, s in enumerate(sweep.seeds)}
+    versions = set()
+    for i, key in enumerate(cols["cell_key"]):
+        c, s = cell_index.get(key), seed_index.get(int(cols["seed"][i]))
+        if c is None or s is None or np.isfinite(out["rho_star"][c, s]):
+            continue
+        out["rho_star"][c, s] = cols["rho_star"][i]
+        out["rho_star_start"][c, s] = cols["rho_star_start"][i]
+        versions.add(cols["version"][i])
+    if not np.isfinite(out["rho_star"]).any():
+        return {}
+    return {**out, "bound_versions": tuple(sorted(versions))}
 
 
 def _columns(table, names) -> dict[str, list]:
@@ -257,6 +333,13 @@ def table_rows(results: Results) -> list[dict[str, Any]]:
     n, mean, sd = results.stats()
     lookup = _published_lookup(sweep)
     pairs = [results.paired(k - 1, k) for k in range(1, len(sweep.controllers))]
+    bounds = results.has_bounds
+    if bounds:
+        _, share_mean, share_sd = results.share()
+        ceilings = (
+            (BOUND_LABEL, "bound", results.bound_stats()),
+            (BOUND_START_LABEL, "bound-start", results.bound_stats(start=True)),
+        )
     rows = []
     for sec in results.sections():
         for value, c in zip(sec.values, sec.cells, strict=True):
@@ -280,6 +363,28 @@ def table_rows(results: Results) -> list[dict[str, Any]]:
                         "above_previous": above,
                     }
                 )
+                if bounds:
+                    rows[-1]["share_mean"] = float(share_mean[c, k])
+                    rows[-1]["share_sd"] = float(share_sd[c, k])
+            if bounds:
+                for label, algorithm, (bn, bmean, bsd) in ceilings:
+                    rows.append(
+                        {
+                            "section": sec.parameter,
+                            "value": value,
+                            "controller": label,
+                            "algorithm": algorithm,
+                            "n": int(bn[c]),
+                            "mean": float(bmean[c]),
+                            "sd": float(bsd[c]),
+                            "paper_mean": math.nan,
+                            "paper_sd": math.nan,
+                            "diff": math.nan,
+                            "above_previous": None,
+                            "share_mean": math.nan,
+                            "share_sd": math.nan,
+                        }
+                    )
     return rows
 
 
@@ -398,6 +503,8 @@ def to_markdown(results: Results) -> str:
             f"- {MARK_ORDER}: ours is not above the controller before it in the ranking "
             f"{_ranking(sweep)} (that ordering does not hold in ours)."
         )
+    if results.has_bounds:
+        out.append(f"- {_bound_line(results)}")
     for sec in results.sections():
         out += ["", f"## {section_title(sec.parameter)}", ""]
         head = ["controller", ""] + [_value(v) for v in sec.values]
@@ -415,6 +522,12 @@ def to_markdown(results: Results) -> str:
             if has_paper:
                 out.append("| " + " | ".join(["", "paper", *paper]) + " |")
                 out.append("| " + " | ".join(["", "diff", *diff]) + " |")
+            if results.has_bounds:
+                share = _row_values(cells, sec, ctrl.label, _mean_sd, "share_")
+                out.append("| " + " | ".join(["", "share", *share]) + " |")
+        for label, name, what in _bound_row_labels(results):
+            vals = _row_values(cells, sec, label, _mean_sd)
+            out.append("| " + " | ".join([name, what, *vals]) + " |")
     if sweep.mode == "grid" and sweep.sections:
         out += ["", "## All cells", ""]
         out += _markdown_cells(results)
@@ -428,13 +541,48 @@ def _markdown_cells(results: Results) -> list[str]:
     names = [name for name, _ in sweep.vary]
     n, mean, sd = results.stats()
     head = names + [c.label for c in sweep.controllers]
+    ceilings = []
+    if results.has_bounds:
+        head += [BOUND_LABEL, BOUND_START_LABEL]
+        ceilings = [results.bound_stats(), results.bound_stats(start=True)]
     lines = ["| " + " | ".join(head) + " |", "|" + "--:|" * len(head)]
     for cell in sweep.cells:
         vals = [_value(getattr(cell.scenario, f)) for f in names]
         vals += [_mean_sd(mean[cell.index, k], sd[cell.index, k]) for k in
                  range(len(sweep.controllers))]  # fmt: skip
+        vals += [_mean_sd(bmean[cell.index], bsd[cell.index]) for _, bmean, bsd in ceilings]
         lines.append("| " + " | ".join(vals) + " |")
     return lines
+
+
+def _bound_line(results: Results) -> str:
+    """The legend of the bound rows (Markdown)."""
+    n_worlds = len(results.sweep.cells) * len(results.sweep.seeds)
+    return (
+        f"{BOUND_LABEL}: exact ceiling on rho, the mean over steps of the largest number of "
+        "targets N disks of radius SR can cover (teleporting observers), / M; "
+        f"{BOUND_START_LABEL} (start-aware): the same with only the targets an observer can "
+        "reach from its start at its speed; mean ± sd over seeds, bounds of "
+        f"{results.n_bounds} of {n_worlds} worlds stored "
+        f"(ctograph {', '.join(results.bound_versions) or '?'}). share: mean over seeds of "
+        f"rho / {BOUND_START_LABEL} on the same world (cell and seed), ± sd."
+    )
+
+
+def _row_values(cells, sec: Section, label: str, fmt, prefix: str = "") -> list[str]:
+    """``fmt(mean, sd)`` of row ``label`` of ``sec`` at each value (``prefix``: share_)."""
+    out = []
+    for v in sec.values:
+        r = cells[(sec.parameter, v, label)]
+        out.append(fmt(r[f"{prefix}mean"], r[f"{prefix}sd"]))
+    return out
+
+
+def _bound_row_labels(results: Results) -> list[tuple[str, str, str]]:
+    """(row label in table_rows, first column, second column) of the bound rows."""
+    if not results.has_bounds:
+        return []
+    return [(BOUND_LABEL, BOUND_LABEL, "bound"), (BOUND_START_LABEL, "", "start-aware")]
 
 
 def _markdown_paired(results: Results) -> str:
@@ -534,6 +682,14 @@ def to_latex(results: Results) -> str:
         f"% ctograph sweep {sweep.name!r}: rho, mean (sd, ddof = 1) over "
         f"{_seeds_line(sweep.seeds)}; {results.n_stored} of {sweep.n_runs} runs.",
         "% Needs \\usepackage{booktabs}. \\dag: not above the previous controller.",
+    ]
+    if results.has_bounds:
+        out.append(
+            f"% rho*: exact ceiling (teleporting observers), rho*-start: start-aware; "
+            f"mean (sd) over seeds, {results.n_bounds} worlds. share: mean over seeds of "
+            "rho / rho*-start on the same world."
+        )
+    out += [
         r"\begin{tabular}{ll" + "r" * width + "}",
         r"\toprule",
     ]
@@ -558,6 +714,17 @@ def to_latex(results: Results) -> str:
             if has_paper:
                 out.append(" & ".join(["", "paper", *paper, *pad]) + r" \\")
                 out.append(" & ".join(["", "diff", *diff, *pad]) + r" \\")
+            if results.has_bounds:
+                share = _row_values(cells, sec, ctrl.label, _tex_mean_sd, "share_")
+                out.append(" & ".join(["", "share", *share, *pad]) + r" \\")
+        labels = _bound_row_labels(results)
+        if labels:
+            out.append(r"\addlinespace")
+        for label, name, what in labels:
+            vals = _row_values(cells, sec, label, _tex_mean_sd)
+            pad = [""] * (width - len(sec.values))
+            first = r"$\rho^*$" if name else ""
+            out.append(" & ".join([first, what, *vals, *pad]) + r" \\")
     out += [r"\bottomrule", r"\end{tabular}"]
     if len(sweep.controllers) > 1:
         out += ["", _latex_paired(results, width)]
@@ -639,6 +806,11 @@ def cells_rows(results: Results) -> list[dict[str, Any]]:
     names = [name for name, _ in sweep.vary]
     anot = _stats(results.anot)[1]
     wall = np.nansum(results.wall_seconds, axis=-1)
+    bounds = results.has_bounds
+    if bounds:
+        _, star, star_sd = results.bound_stats()
+        _, start, start_sd = results.bound_stats(start=True)
+        _, share, share_sd = results.share()
     rows = []
     for cell in sweep.cells:
         for k, ctrl in enumerate(sweep.controllers):
@@ -653,6 +825,16 @@ def cells_rows(results: Results) -> list[dict[str, Any]]:
                 anot=float(anot[cell.index, k]),
                 wall_seconds=float(wall[cell.index, k]),
             )
+            if bounds:
+                c = cell.index
+                row.update(
+                    rho_star_mean=float(star[c]),
+                    rho_star_sd=float(star_sd[c]),
+                    rho_star_start_mean=float(start[c]),
+                    rho_star_start_sd=float(start_sd[c]),
+                    share_mean=float(share[c, k]),
+                    share_sd=float(share_sd[c, k]),
+                )
             rows.append(row)
     return rows
 

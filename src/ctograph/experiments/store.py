@@ -281,9 +281,10 @@ class Store:
 
 
 def remove(root) -> None:
-    """Delete a store's own files (manifest, runs, report, figures); nothing else in ``root``."""
+    """Delete a store's own files (manifest, runs, bounds, report, figures); nothing else."""
     root = Path(root)
     shutil.rmtree(root / RUNS, ignore_errors=True)
+    shutil.rmtree(root / "bounds", ignore_errors=True)
     shutil.rmtree(root / "figures", ignore_errors=True)
     for name in (MANIFEST, *REPORT_FILES):
         (root / name).unlink(missing_ok=True)
