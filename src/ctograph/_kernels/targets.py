@@ -52,17 +52,33 @@ def advance_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, s
         The branch-choice stream key.
     """
     for j in range(prev.shape[0]):
-        remaining = speed
-        while offset[j] + remaining >= length[j]:
-            remaining -= length[j] - offset[j]
-            u = uniform_nb(key, j, decisions[j])
-            decisions[j] += 1
-            slot = choose_next_nb(indptr, indices, prev[j], nxt[j], u_turns, u)
-            prev[j] = nxt[j]
-            nxt[j] = indices[slot]
-            length[j] = lengths[slot]
-            offset[j] = 0.0
-        offset[j] += remaining
+        off = offset[j] + speed
+        if off < length[j]:  # the common case: no vertex reached
+            offset[j] = off
+        else:
+            cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed,
+                     u_turns, key, j)  # fmt: skip
+
+
+@jit
+def cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed, u_turns, key,
+             j):  # fmt: skip
+    """Move target ``j`` ``speed`` along the graph across one or more vertices, in place.
+
+    Arguments as :func:`advance_nb`. Called only when the target reaches a
+    vertex this step, so the per-target loops keep their common case free of calls.
+    """
+    remaining = speed
+    while offset[j] + remaining >= length[j]:
+        remaining -= length[j] - offset[j]
+        u = uniform_nb(key, j, decisions[j])
+        decisions[j] += 1
+        slot = choose_next_nb(indptr, indices, prev[j], nxt[j], u_turns, u)
+        prev[j] = nxt[j]
+        nxt[j] = indices[slot]
+        length[j] = lengths[slot]
+        offset[j] = 0.0
+    offset[j] += remaining
 
 
 @jit
@@ -70,6 +86,29 @@ def positions_nb(xy, prev, nxt, offset, length, out):
     """Write the (M, 2) positions of targets in edge state into ``out``."""
     for j in range(prev.shape[0]):
         f = offset[j] / length[j]
+        a = prev[j]
+        b = nxt[j]
+        out[j, 0] = xy[a, 0] + (xy[b, 0] - xy[a, 0]) * f
+        out[j, 1] = xy[a, 1] + (xy[b, 1] - xy[a, 1]) * f
+
+
+@jit
+def advance_positions_nb(indptr, indices, lengths, xy, prev, nxt, offset, length, decisions, speed,
+                         u_turns, key, out):  # fmt: skip
+    """``advance_nb`` then ``positions_nb`` in one pass over the targets (same results).
+
+    Each target is advanced and placed while its state is in registers, so a
+    step reads and writes the (M,) state arrays once instead of twice.
+    """
+    for j in range(prev.shape[0]):
+        off = offset[j] + speed
+        if off < length[j]:
+            offset[j] = off
+        else:
+            cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed,
+                     u_turns, key, j)  # fmt: skip
+            off = offset[j]
+        f = off / length[j]
         a = prev[j]
         b = nxt[j]
         out[j, 0] = xy[a, 0] + (xy[b, 0] - xy[a, 0]) * f
