@@ -16,6 +16,7 @@ sized by the controller, ``out`` the (N, 2) destinations to fill.
 """
 
 from ctograph._kernels import jit
+from ctograph._kernels.greedy import plan_greedy_nb
 from ctograph._kernels.hill_climb import plan_hill_climb_nb
 from ctograph._kernels.kmeans import plan_kmeans_nb
 from ctograph._kernels.random import uniform_nb
@@ -26,6 +27,8 @@ RANDOM = 1
 KMEANS = 10
 #: ``hc``, ``hch`` and ``hchp`` (``_kernels.hill_climb``; the variant is in ``params``).
 HILL_CLIMB = 11
+#: ``greedy-predictive`` (``_kernels.greedy``).
+GREEDY = 20
 
 
 @jit
@@ -79,6 +82,11 @@ def plan_nb(
             params, call, key, observers, destinations, targets, tprev, tnext, toffset, tlength,
             xy, indptr, indices, lengths, width, height, sensor_range, target_speed, u_turns,
             work_f, work_i, out,
+        )  # fmt: skip
+    elif kind == GREEDY:
+        plan_greedy_nb(
+            params, observers, destinations, tprev, tnext, toffset, tlength, xy, indptr, indices,
+            lengths, width, height, sensor_range, target_speed, u_turns, out,
         )  # fmt: skip
     else:
         plan_hold_nb(observers, out)

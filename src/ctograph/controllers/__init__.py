@@ -3,7 +3,7 @@
 ``available()`` lists the names; ``make(name, **params)`` builds one.
 """
 
-from ctograph.controllers import baselines, hill_climb, kmeans  # noqa: F401  (registers)
+from ctograph.controllers import baselines, greedy, hill_climb, kmeans  # noqa: F401  (registers)
 from ctograph.controllers.base import (
     Controller,
     Param,

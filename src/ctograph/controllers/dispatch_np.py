@@ -48,5 +48,12 @@ def plan_np(
             params, call, key, observers, destinations, targets, tprev, tnext, toffset, tlength,
             xy, indptr, indices, lengths, width, height, sensor_range, target_speed, u_turns, out,
         )  # fmt: skip
+    elif kind == kinds.GREEDY:
+        from ctograph.controllers.greedy import plan_greedy_np
+
+        plan_greedy_np(
+            params, observers, destinations, tprev, tnext, toffset, tlength, xy, indptr, indices,
+            lengths, width, height, sensor_range, target_speed, u_turns, out,
+        )  # fmt: skip
     else:
         raise ValueError(f"no NumPy twin for planner kind {kind}")

@@ -1,0 +1,908 @@
+"""Compiled receding-horizon greedy planner ``greedy-predictive`` (twin: ``controllers.greedy``).
+
+One planning call, at an update step, gives each observer one *move*: a rule
+for where it flies over the next H steps (H the horizon).
+
+- **Track** an anchor, a target or the midpoint of two close targets: at the
+  start of each update window (every P steps, P the update period) fly
+  straight, at ``observer_speed``, toward the anchor's predicted position a
+  little into that window (``aim``) and wait there if early. Only the first
+  window's destination is sent now; the later windows are what the next plans
+  will send if they keep the anchor, so that a horizon longer than P values
+  following a target rather than parking where it was.
+- **Go to** a fixed point, a target's likely point or the midpoint of a close
+  pair, or the observer's own position (*stay*) or its current destination
+  (*keep*), and wait there.
+
+With the exact graph prediction of every target at a few sample times
+(:mod:`ctograph._kernels.prediction`), the plan maximises
+
+    F = sum over sample blocks b, targets j and their predicted points p of
+        weight_b * prob_p * [p is within SR of some chosen trajectory at b],
+
+the expected number of target-steps observed over the horizon, the observers'
+travel included (they observe on the way). F is monotone submodular in the set
+of moves and "one move per observer" is a partition matroid, so the greedy
+choice is within a factor 1/2 of the best plan over these moves; local search
+then changes one observer at a time (and swaps two observers' goals) while
+that strictly helps.
+
+Steps of one call:
+
+1. **Prediction.** For each sample block b (representative step and integer
+   weight in ``params``, see ``controllers.greedy.schedule``), each target's
+   points after travelling ``RV * step_b`` along the graph, at most
+   ``max_paths``, most likely first, probabilities quantised to integers
+   (``QUANT`` per unit) and multiplied by the block weight. Every score is an
+   integer sum from here on, so it does not depend on the order of summation
+   and the NumPy twin agrees exactly. A target's anchor position at block b
+   is the centroid of its points weighted by probability (``CENTROID``) or
+   its most likely point (``LIKELY``).
+2. **Goals.** Anchors: every target and, with ``pairs``, two targets whose
+   anchor positions in the first window are within 2 SR (each target with at
+   most ``max_partners`` nearest partners, 0 = all). Fixed points
+   (``static``): every target's ``n_top`` most likely points at
+   ``candidate_times`` blocks spread evenly, and with ``pairs`` the midpoints
+   of the most likely mid-horizon points of two targets within 2 SR.
+3. **Moves.** Per observer, the tracking and fixed-point moves whose first
+   destination is among the ``max_moves`` nearest (0 = all) and within
+   ``reach * (v * step_last + SR)`` (0 = any distance), then stay (if
+   ``stay``) and keep. A move that keeps (its first destination within
+   ``keep_radius * SR`` of the current destination) gets a bonus of
+   ``commit`` target-steps when it gains anything, against churn.
+4. **Cover lists.** For each move, the predicted points within SR of the
+   observer at each block (``travel``: where the flight has got to; else as
+   if it were at the first destination at once), found on a uniform grid.
+5. **Greedy.** Repeatedly give a not yet served observer the move of largest
+   marginal gain (first in (observer, move) order among equals), until all
+   have one or none gains. Gains are kept exact through an inverse index.
+6. **Local search.** Up to ``local_sweeps`` sweeps: each observer in turn
+   takes the move that adds most to the others' coverage if that is strictly
+   more than its move adds; then (``swap_sweeps``) two observers exchange
+   their goals if that strictly helps.
+7. **Idle observers** (no move, or one that adds nothing): ``KEEP`` keeps the
+   current destination, ``STAY`` stays, ``SEEK`` heads, one observer after
+   another, for the fixed point c maximising ``uncovered(c) * H / (H + |c -
+   o_k|)``, uncovered(c) the weight of not yet covered points within SR of c
+   at any block; those points then count as covered.
+
+The parameter vector (built by ``GreedyPredictive.kernel_params``) holds the
+``P_*`` entries below, then from ``HEADER`` on the S blocks' steps, their S
+weights and the W windows' aim blocks. No random numbers are drawn.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels.prediction import default_expansions, default_frontier, predict_states_nb
+
+#: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
+QUANT = 65536.0
+#: Integer weight of one step of weight 1 in a sample block.
+WEIGHT_QUANT = 64
+#: Grid cell size in units of SR (points within SR of a place are looked up on it).
+CELL_PER_RANGE = 1.0
+#: Relative margin of the grid lookup's reach over SR (far above rounding error).
+SPAN_MARGIN = 1e-9
+
+KEEP = 0
+STAY = 1
+SEEK = 2
+
+CENTROID = 0
+LIKELY = 1
+
+# entries of the parameter vector
+P_BLOCKS = 0  # S, number of sample blocks, >= 1
+P_MAX_PATHS = 1  # predicted points kept per target and block, >= 1
+P_SPEED = 2  # observer speed v, field units per step
+P_STAY = 3  # 1: staying is a move
+P_TRAVEL = 4  # 1: score along the flight; 0: as if at the first destination at once
+P_PAIRS = 5  # 1: pair anchors and midpoints
+P_SWEEPS = 6  # one-observer local search sweeps, >= 0
+P_IDLE = 7  # KEEP, STAY or SEEK
+P_TOP = 8  # fixed points per target and candidate block, >= 1
+P_TIMES = 9  # candidate blocks for fixed points, spread evenly (0: all)
+P_HORIZON = 10  # H, steps (the distance scale of SEEK)
+P_PERIOD = 11  # P, update period, steps, >= 1
+P_WINDOWS = 12  # W, update windows the tracking moves plan, >= 1
+P_ANCHOR = 13  # CENTROID or LIKELY
+P_TRACK = 14  # 1: tracking moves
+P_STATIC = 15  # 1: fixed-point moves
+P_COMMIT = 16  # bonus of a move that keeps to the current destination, target-steps
+P_KEEP = 17  # "keeps to" radius, fraction of SR
+P_REACH = 18  # moves only to first destinations within reach * (v step_last + SR) (0: any)
+P_PARTNERS = 19  # pair anchors per target, nearest first (0: all within 2 SR)
+P_MAX_MOVES = 20  # tracking and fixed-point moves per observer, nearest first (0: all)
+P_SWAPS = 21  # two-observer swap sweeps, >= 0
+#: Entries of the parameter vector before the sample schedule.
+HEADER = 24
+
+#: Small per-move helpers are inlined into their callers.
+inline = njit(inline="always", **JIT_OPTIONS)
+
+
+@jit
+def collect_points_nb(
+    xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, target_speed, u_turns,
+    steps, weights, n_blocks, max_paths, anchor, px, py, pw, pb, pj, pr, ax, ay,
+):  # fmt: skip
+    """Predicted points of every target at every sample block, with integer weights.
+
+    Points come out in (block, target, rank) order, ranks most likely first;
+    points whose quantised probability is 0 are left out. ``px`` ... ``pr``
+    have room for ``n_blocks * M * max_paths`` points: x, y, weight, block,
+    target, rank. ``ax``, ``ay`` (n_blocks * M,) receive each target's anchor
+    position per block, at index ``b * M + j``: the centroid of its points
+    weighted by the quantised probabilities (summed in rank order), or its
+    most likely point.
+
+    Returns
+    -------
+    int
+        Number of points written.
+    """
+    m = tprev.shape[0]
+    rows = m * max_paths
+    oxy = np.empty((rows, 2))
+    oprob = np.empty(rows)
+    ocount = np.empty(m, dtype=np.int64)
+    oprev = np.empty(rows, dtype=np.int64)
+    onext = np.empty(rows, dtype=np.int64)
+    ooff = np.empty(rows)
+    omass = np.empty(m)
+    oexact = np.empty(m, dtype=np.bool_)
+    frontier = default_frontier(max_paths)
+    expansions = default_expansions(frontier)
+    n = 0
+    for b in range(n_blocks):
+        distance = target_speed * steps[b]
+        predict_states_nb(
+            xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance, u_turns,
+            max_paths, frontier, expansions, oxy, oprob, ocount, oprev, onext, ooff, omass,
+            oexact,
+        )  # fmt: skip
+        for j in range(m):
+            sq = 0.0
+            sx = 0.0
+            sy = 0.0
+            for r in range(ocount[j]):
+                row = j * max_paths + r
+                q = np.int64(math.floor(oprob[row] * QUANT + 0.5))
+                if q <= 0:
+                    continue
+                px[n] = oxy[row, 0]
+                py[n] = oxy[row, 1]
+                pw[n] = q * weights[b]
+                pb[n] = b
+                pj[n] = j
+                pr[n] = r
+                n += 1
+                sq += q
+                sx += q * oxy[row, 0]
+                sy += q * oxy[row, 1]
+            if anchor == LIKELY or sq == 0.0:
+                ax[b * m + j] = oxy[j * max_paths, 0]
+                ay[b * m + j] = oxy[j * max_paths, 1]
+            else:
+                ax[b * m + j] = sx / sq
+                ay[b * m + j] = sy / sq
+    return n
+
+
+@jit
+def grid_shape_nb(width, height, sensor_range):
+    """Cell size (SR * CELL_PER_RANGE, at most 64 cells a side) and the cells along x and y."""
+    cell = max(CELL_PER_RANGE * sensor_range, max(width, height) / 64.0)
+    nx = max(1, np.int64(math.ceil(width / cell)))
+    ny = max(1, np.int64(math.ceil(height / cell)))
+    return cell, nx, ny
+
+
+@jit
+def span_nb(x, reach, cell, n):
+    """Cells ``lo .. hi`` along one axis that hold every point within ``reach`` of x."""
+    lo = min(max(np.int64(math.floor((x - reach) / cell)), 0), n - 1)
+    hi = min(max(np.int64(math.floor((x + reach) / cell)), 0), n - 1)
+    return lo, hi
+
+
+@jit
+def grid_nb(px, py, pb, n_points, n_blocks, cell, nx, ny, start, order):
+    """Bucket the points by (block, grid cell): a counting sort, stable.
+
+    ``start`` (n_blocks * nx * ny + 1,) receives bucket offsets into ``order``
+    (n_points,), which receives the point indices.
+    """
+    n_cells = nx * ny
+    start[:] = 0
+    keys = np.empty(n_points, dtype=np.int64)
+    for p in range(n_points):
+        cx = min(max(np.int64(math.floor(px[p] / cell)), 0), nx - 1)
+        cy = min(max(np.int64(math.floor(py[p] / cell)), 0), ny - 1)
+        keys[p] = pb[p] * n_cells + cy * nx + cx
+        start[keys[p] + 1] += 1
+    for i in range(n_blocks * n_cells):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    for p in range(n_points):
+        order[fill[keys[p]]] = p
+        fill[keys[p]] += 1
+
+
+@jit
+def fixed_points_nb(
+    px, py, pb, pj, pr, n_points, n_blocks, n_targets, n_top, n_times, pairs, r2, cx, cy,
+):  # fmt: skip
+    """Fixed points: top points per target and block, then pair midpoints.
+
+    The blocks are ``n_times`` spread evenly, block ``(2 i + 1) * n_blocks //
+    (2 n_times)`` for i < n_times (all blocks if ``n_times`` is 0 or >=
+    n_blocks); the midpoints join the most likely points, in the middle block,
+    of two targets within 2 SR, pairs in (a, b) order. Returns the number
+    written into ``cx``, ``cy``.
+    """
+    use = np.zeros(n_blocks, dtype=np.bool_)
+    if n_times <= 0 or n_times >= n_blocks:
+        use[:] = True
+    else:
+        for i in range(n_times):
+            use[((2 * i + 1) * n_blocks) // (2 * n_times)] = True
+    n = 0
+    for p in range(n_points):
+        if pr[p] < n_top and use[pb[p]]:
+            cx[n] = px[p]
+            cy[n] = py[p]
+            n += 1
+    if pairs:
+        mid = n_blocks // 2
+        first = np.full(n_targets, -1, dtype=np.int64)
+        for p in range(n_points):
+            if pb[p] == mid and first[pj[p]] < 0:
+                first[pj[p]] = p
+        for a in range(n_targets):
+            pa = first[a]
+            if pa < 0:
+                continue
+            for b in range(a + 1, n_targets):
+                pbb = first[b]
+                if pbb < 0:
+                    continue
+                dx = px[pbb] - px[pa]
+                dy = py[pbb] - py[pa]
+                if dx * dx + dy * dy <= 4.0 * r2:
+                    cx[n] = 0.5 * (px[pa] + px[pbb])
+                    cy[n] = 0.5 * (py[pa] + py[pbb])
+                    n += 1
+    return n
+
+
+@jit
+def anchors_nb(ax, ay, n_targets, block, pairs, r2, max_partners, first, second):
+    """Anchors: every target, then (``pairs``) two targets within 2 SR at ``block``.
+
+    A pair (a, b) is kept if b is among the ``max_partners`` nearest targets
+    within 2 SR of a, or a among those of b (nearer first, then lower index;
+    ``max_partners <= 0``: every pair within 2 SR). ``first``/``second``
+    (n_targets * (n_targets + 1) / 2,) receive the target indices of each
+    anchor (``second = -1`` for a single target), pairs in (a, b) order.
+    Returns the number of anchors.
+    """
+    n = 0
+    for j in range(n_targets):
+        first[n] = j
+        second[n] = -1
+        n += 1
+    if not pairs:
+        return n
+    base = block * n_targets
+    d2 = np.empty((n_targets, n_targets))
+    for a in range(n_targets):
+        for b in range(n_targets):
+            dx = ax[base + b] - ax[base + a]
+            dy = ay[base + b] - ay[base + a]
+            d2[a, b] = dx * dx + dy * dy
+    reach = 4.0 * r2
+    for a in range(n_targets):
+        for b in range(a + 1, n_targets):
+            if d2[a, b] > reach:
+                continue
+            keep = max_partners <= 0
+            if not keep:
+                rank_ab = 0  # rank of b among a's partners
+                rank_ba = 0
+                for c in range(n_targets):
+                    if c != a and d2[a, c] <= reach:
+                        if d2[a, c] < d2[a, b] or (d2[a, c] == d2[a, b] and c < b):
+                            rank_ab += 1
+                    if c != b and d2[b, c] <= reach:
+                        if d2[b, c] < d2[b, a] or (d2[b, c] == d2[b, a] and c < a):
+                            rank_ba += 1
+                keep = rank_ab < max_partners or rank_ba < max_partners
+            if keep:
+                first[n] = a
+                second[n] = b
+                n += 1
+    return n
+
+
+@inline
+def toward_nb(ox, oy, tx, ty, travelled):
+    """Where flying ``travelled`` from (ox, oy) straight toward (tx, ty) gets to (no overshoot)."""
+    dx = tx - ox
+    dy = ty - oy
+    d = math.sqrt(dx * dx + dy * dy)
+    if travelled >= d:
+        return tx, ty
+    f = travelled / d
+    return ox + dx * f, oy + dy * f
+
+
+@jit
+def move_goals_nb(
+    k, c, observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
+    window_blocks, n_targets, gx, gy,
+):  # fmt: skip
+    """Per-window destinations ``gx``, ``gy`` (n_windows,) of move c of observer k.
+
+    Moves, in order: the ``n_anchor`` tracking moves, the ``n_fixed`` fixed
+    points, stay, keep the current destination. (:func:`covers_nb` has the
+    same rules written out, for speed.)
+    """
+    n_windows = gx.shape[0]
+    if c < n_anchor:
+        a = first[c]
+        a2 = second[c]
+        for w in range(n_windows):
+            i = window_blocks[w] * n_targets
+            if a2 < 0:
+                gx[w] = ax[i + a]
+                gy[w] = ay[i + a]
+            else:
+                gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
+                gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
+        return
+    if c < n_anchor + n_fixed:
+        x = cx[c - n_anchor]
+        y = cy[c - n_anchor]
+    elif c == n_anchor + n_fixed:
+        x = observers[k, 0]
+        y = observers[k, 1]
+    else:
+        x = destinations[k, 0]
+        y = destinations[k, 1]
+    for w in range(n_windows):
+        gx[w] = x
+        gy[w] = y
+
+
+@jit
+def covers_nb(
+    observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed, static, stay,
+    travel, speed, period, window_blocks, steps, n_blocks, n_targets, px, py, r2, cell, nx, ny,
+    start, order, keep2, commit, reach2, max_moves,
+):  # fmt: skip
+    """Cover lists of all moves, in CSR form, which moves are considered, and their bonus.
+
+    Move ``k * width + c`` (``width = n_anchor + n_fixed + 2``) is observer
+    k's move c, in the order of :func:`move_goals_nb`. It covers the points
+    within SR of where the observer is at each block.
+
+    Returns
+    -------
+    mstart : ndarray of shape (n_moves + 1,), int64
+        Offsets of each move's points in ``mpts``.
+    mpts : ndarray, int64
+        Indices of the points each move covers (each point at most once per move).
+    valid : ndarray of shape (n_moves,), bool
+        Whether the move is considered: fixed points only if ``static``, stay
+        only if ``stay``; tracking and fixed-point moves only if their first
+        destination is within ``sqrt(reach2)`` of the observer and (if
+        ``max_moves > 0``) among its ``max_moves`` nearest (then lower index).
+    bonus : ndarray of shape (n_moves,), int64
+        ``commit`` for the moves whose first destination is within ``sqrt(keep2)``
+        of the observer's current destination (it keeps to its plan), else 0.
+    """
+    n_obs = observers.shape[0]
+    width = n_anchor + n_fixed + 2
+    n_moves = n_obs * width
+    n_windows = window_blocks.shape[0]
+    mstart = np.zeros(n_moves + 1, dtype=np.int64)
+    valid = np.ones(n_moves, dtype=np.bool_)
+    bonus = np.zeros(n_moves, dtype=np.int64)
+    buf = np.empty(1024, dtype=np.int64)
+    gx = np.empty(n_windows)
+    gy = np.empty(n_windows)
+    qx = np.empty(n_blocks)
+    qy = np.empty(n_blocks)
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    n_cells = nx * ny
+    n_goal = n_anchor + n_fixed
+    goal_x = np.empty(n_goal)
+    goal_y = np.empty(n_goal)
+    i = window_blocks[0] * n_targets
+    for c in range(n_anchor):
+        goal_x[c] = ax[i + first[c]]
+        goal_y[c] = ay[i + first[c]]
+        if second[c] >= 0:
+            goal_x[c] = 0.5 * (goal_x[c] + ax[i + second[c]])
+            goal_y[c] = 0.5 * (goal_y[c] + ay[i + second[c]])
+    for c in range(n_fixed):
+        goal_x[n_anchor + c] = cx[c]
+        goal_y[n_anchor + c] = cy[c]
+    dist2 = np.empty(n_goal)
+    n = 0
+    for k in range(n_obs):
+        # which moves are considered: allowed, within reach, among the max_moves nearest
+        for c in range(n_goal):
+            dx = goal_x[c] - observers[k, 0]
+            dy = goal_y[c] - observers[k, 1]
+            dist2[c] = dx * dx + dy * dy
+            allowed = c < n_anchor or static
+            valid[k * width + c] = allowed and dist2[c] <= reach2
+            if not allowed:
+                dist2[c] = np.inf
+        valid[k * width + n_goal] = stay
+        if 0 < max_moves < n_goal:
+            nearest = np.argsort(dist2, kind="mergesort")
+            for r in range(max_moves, n_goal):
+                valid[k * width + nearest[r]] = False
+        for c in range(width):
+            mv = k * width + c
+            if valid[mv]:
+                # move_goals_nb, the trajectory and the grid lookup written out: a call
+                # with array arguments costs reference counting on every array
+                if c < n_anchor:
+                    a = first[c]
+                    a2 = second[c]
+                    for w in range(n_windows):
+                        i = window_blocks[w] * n_targets
+                        if a2 < 0:
+                            gx[w] = ax[i + a]
+                            gy[w] = ay[i + a]
+                        else:
+                            gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
+                            gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
+                else:
+                    if c < n_goal:
+                        tx = cx[c - n_anchor]
+                        ty = cy[c - n_anchor]
+                    elif c == n_goal:
+                        tx = observers[k, 0]
+                        ty = observers[k, 1]
+                    else:
+                        tx = destinations[k, 0]
+                        ty = destinations[k, 1]
+                    for w in range(n_windows):
+                        gx[w] = tx
+                        gy[w] = ty
+                dx = gx[0] - destinations[k, 0]
+                dy = gy[0] - destinations[k, 1]
+                if dx * dx + dy * dy <= keep2:
+                    bonus[mv] = commit
+                # where the observer is at each block: window w (steps w P + 1 .. (w + 1) P)
+                # flies straight from where it began toward that window's destination
+                if not travel:
+                    for b in range(n_blocks):
+                        qx[b] = gx[0]
+                        qy[b] = gy[0]
+                else:
+                    sx = observers[k, 0]
+                    sy = observers[k, 1]
+                    w = 0
+                    for b in range(n_blocks):
+                        while steps[b] > (w + 1) * period:
+                            g = min(w, n_windows - 1)
+                            sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
+                            w += 1
+                        g = min(w, n_windows - 1)
+                        qx[b], qy[b] = toward_nb(
+                            sx, sy, gx[g], gy[g], speed * (steps[b] - w * period)
+                        )  # fmt: skip
+                for b in range(n_blocks):
+                    x = qx[b]
+                    y = qy[b]
+                    x0, x1 = span_nb(x, span, cell, nx)
+                    y0, y1 = span_nb(y, span, cell, ny)
+                    for yy in range(y0, y1 + 1):
+                        for xx in range(x0, x1 + 1):
+                            bucket = b * n_cells + yy * nx + xx
+                            for i in range(start[bucket], start[bucket + 1]):
+                                p = order[i]
+                                dx = px[p] - x
+                                dy = py[p] - y
+                                if dx * dx + dy * dy <= r2:
+                                    if n == buf.shape[0]:
+                                        grown = np.empty(2 * n, dtype=np.int64)
+                                        grown[:n] = buf
+                                        buf = grown
+                                    buf[n] = p
+                                    n += 1
+            mstart[mv + 1] = n
+    return mstart, buf[:n], valid, bonus
+
+
+@jit
+def greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width, chosen):
+    """Greedy assignment of moves to observers on the expected coverage.
+
+    A move's value is its marginal gain, plus its ``bonus`` if that gain is
+    positive. ``chosen[k]`` receives observer k's move column c (or -1: no
+    move gains).
+    """
+    n_moves = n_obs * width
+    gain = np.zeros(n_moves, dtype=np.int64)
+    # inverse index: point -> moves covering it
+    istart = np.zeros(n_points + 1, dtype=np.int64)
+    for i in range(mpts.shape[0]):
+        istart[mpts[i] + 1] += 1
+    for p in range(n_points):
+        istart[p + 1] += istart[p]
+    fill = istart[:-1].copy()
+    imoves = np.empty(mpts.shape[0], dtype=np.int64)
+    for mv in range(n_moves):
+        g = 0
+        for i in range(mstart[mv], mstart[mv + 1]):
+            p = mpts[i]
+            g += pw[p]
+            imoves[fill[p]] = mv
+            fill[p] += 1
+        gain[mv] = g
+    covered = np.zeros(n_points, dtype=np.bool_)
+    chosen[:] = -1
+    for _ in range(n_obs):
+        best = -1
+        best_gain = 0
+        for k in range(n_obs):
+            if chosen[k] >= 0:
+                continue
+            for c in range(width):
+                mv = k * width + c
+                if not valid[mv] or gain[mv] <= 0:
+                    continue
+                value = gain[mv] + bonus[mv]
+                if value > best_gain:
+                    best_gain = value
+                    best = mv
+        if best < 0:
+            break
+        chosen[best // width] = best % width
+        for i in range(mstart[best], mstart[best + 1]):
+            p = mpts[i]
+            if covered[p]:
+                continue
+            covered[p] = True
+            for q in range(istart[p], istart[p + 1]):
+                gain[imoves[q]] -= pw[p]
+
+
+@jit
+def add_nb(mstart, mpts, pw, count, mv, step):
+    """Add ``step`` (+1 or -1) to the cover count of move mv's points; returns the weight
+    of the points whose count went from 0 to 1 (adding) or from 1 to 0 (removing)."""
+    g = 0
+    for i in range(mstart[mv], mstart[mv + 1]):
+        p = mpts[i]
+        if step > 0:
+            if count[p] == 0:
+                g += pw[p]
+            count[p] += 1
+        else:
+            count[p] -= 1
+            if count[p] == 0:
+                g += pw[p]
+    return g
+
+
+@jit
+def local_search_nb(
+    mstart, mpts, valid, bonus, pw, n_points, n_obs, width, n_goal, sweeps, swaps, chosen,
+):  # fmt: skip
+    """Improve ``chosen`` in place; returns the (n_points,) int64 count of chosen moves per point.
+
+    Values as in :func:`greedy_nb`: what a move adds, plus its bonus if that is
+    positive. Up to ``sweeps`` sweeps of: each observer in turn takes the move
+    that adds most (first among equals) if strictly more than its own move
+    adds. Then up to ``swaps`` sweeps of: for each two observers k1 < k2 whose
+    moves both go to shared goals (columns below ``n_goal``), exchange them
+    if both exchanged moves are considered and the two add strictly more so
+    (each valued as added after the other observers, k1's first).
+    """
+    count = np.zeros(n_points, dtype=np.int64)
+    for k in range(n_obs):
+        if chosen[k] >= 0:
+            add_nb(mstart, mpts, pw, count, k * width + chosen[k], 1)
+    for _ in range(sweeps):
+        changed = False
+        for k in range(n_obs):
+            current = 0
+            if chosen[k] >= 0:
+                mv = k * width + chosen[k]
+                current = add_nb(mstart, mpts, pw, count, mv, -1)
+                if current > 0:
+                    current += bonus[mv]
+            best = chosen[k]
+            best_gain = current
+            for c in range(width):
+                mv = k * width + c
+                if not valid[mv]:
+                    continue
+                g = 0
+                for i in range(mstart[mv], mstart[mv + 1]):
+                    p = mpts[i]
+                    if count[p] == 0:
+                        g += pw[p]
+                if g > 0:
+                    g += bonus[mv]
+                if g > best_gain:
+                    best_gain = g
+                    best = c
+            if best != chosen[k]:
+                changed = True
+                chosen[k] = best
+            if chosen[k] >= 0:
+                add_nb(mstart, mpts, pw, count, k * width + chosen[k], 1)
+        if not changed:
+            break
+    for _ in range(swaps):
+        changed = False
+        for k1 in range(n_obs):
+            for k2 in range(k1 + 1, n_obs):
+                c1 = chosen[k1]
+                c2 = chosen[k2]
+                if c1 < 0 or c2 < 0 or c1 >= n_goal or c2 >= n_goal or c1 == c2:
+                    continue
+                a = k1 * width + c1
+                b = k2 * width + c2
+                a2 = k1 * width + c2
+                b2 = k2 * width + c1
+                if not (valid[a2] and valid[b2]):
+                    continue
+                add_nb(mstart, mpts, pw, count, a, -1)
+                add_nb(mstart, mpts, pw, count, b, -1)
+                now = _with_bonus(add_nb(mstart, mpts, pw, count, a, 1), bonus[a])
+                now += _with_bonus(add_nb(mstart, mpts, pw, count, b, 1), bonus[b])
+                add_nb(mstart, mpts, pw, count, a, -1)
+                add_nb(mstart, mpts, pw, count, b, -1)
+                new = _with_bonus(add_nb(mstart, mpts, pw, count, a2, 1), bonus[a2])
+                new += _with_bonus(add_nb(mstart, mpts, pw, count, b2, 1), bonus[b2])
+                if new > now:
+                    chosen[k1] = c2
+                    chosen[k2] = c1
+                    changed = True
+                else:
+                    add_nb(mstart, mpts, pw, count, a2, -1)
+                    add_nb(mstart, mpts, pw, count, b2, -1)
+                    add_nb(mstart, mpts, pw, count, a, 1)
+                    add_nb(mstart, mpts, pw, count, b, 1)
+        if not changed:
+            break
+    return count
+
+
+@inline
+def _with_bonus(gain, bonus):
+    return gain + bonus if gain > 0 else gain
+
+
+@inline
+def contributes_nb(mstart, mpts, pw, count, mv):
+    """Whether move mv covers a point of positive weight that no other chosen move covers."""
+    for i in range(mstart[mv], mstart[mv + 1]):
+        p = mpts[i]
+        if count[p] == 1 and pw[p] > 0:
+            return True
+    return False
+
+
+@jit
+def seek_nb(
+    observers, idle, cx, cy, n_cand, n_blocks, horizon, px, py, pw, count, r2, cell, nx, ny,
+    start, order, dest,
+):  # fmt: skip
+    """Send idle observers, one after another, toward the most uncovered predicted mass.
+
+    For each idle observer (``idle[k]``) in index order: the fixed point c
+    maximising ``uncovered(c) * H / (H + |c - o_k|)`` (first among equals),
+    uncovered(c) being the weight of points with ``count == 0`` within SR of c
+    at any block. Its points then count as covered. An observer with no point
+    of positive value keeps ``dest[k]``.
+    """
+    n_cells = nx * ny
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    value = np.zeros(n_cand, dtype=np.int64)
+    for k in range(observers.shape[0]):
+        if not idle[k]:
+            continue
+        for c in range(n_cand):
+            v = 0
+            x0, x1 = span_nb(cx[c], span, cell, nx)
+            y0, y1 = span_nb(cy[c], span, cell, ny)
+            for b in range(n_blocks):
+                for yy in range(y0, y1 + 1):
+                    for xx in range(x0, x1 + 1):
+                        bucket = b * n_cells + yy * nx + xx
+                        for i in range(start[bucket], start[bucket + 1]):
+                            p = order[i]
+                            if count[p] != 0:
+                                continue
+                            dx = px[p] - cx[c]
+                            dy = py[p] - cy[c]
+                            if dx * dx + dy * dy <= r2:
+                                v += pw[p]
+            value[c] = v
+        best = -1
+        best_score = 0.0
+        for c in range(n_cand):
+            if value[c] <= 0:
+                continue
+            dx = cx[c] - observers[k, 0]
+            dy = cy[c] - observers[k, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            score = value[c] * horizon / (horizon + d)
+            if score > best_score:
+                best_score = score
+                best = c
+        if best < 0:
+            continue
+        dest[k, 0] = cx[best]
+        dest[k, 1] = cy[best]
+        for p in range(px.shape[0]):
+            if count[p] == 0:
+                dx = px[p] - cx[best]
+                dy = py[p] - cy[best]
+                if dx * dx + dy * dy <= r2:
+                    count[p] = 1
+
+
+@jit
+def plan_points_nb(
+    params, observers, destinations, px, py, pw, pb, pj, pr, ax, ay, n_blocks, steps, n_targets,
+    width, height, sensor_range, out,
+):  # fmt: skip
+    """Plan on given weighted target points; writes the (N, 2) destinations into ``out``.
+
+    The second half of :func:`plan_greedy_nb`, which gets the points from the
+    graph prediction; any other source of points (the true future, to measure
+    what perfect foresight would give) can be planned on in the same way.
+
+    Parameters
+    ----------
+    params : ndarray of float64
+        As in the module docstring.
+    observers, destinations : ndarray of shape (N, 2), float64
+        Observer positions and current destinations, field units.
+    px, py : ndarray of shape (P,), float64
+        Point coordinates, field units.
+    pw : ndarray of shape (P,), int64
+        Point weights, >= 0.
+    pb, pj, pr : ndarray of shape (P,), int64
+        Sample block, target and rank (0 = most likely) of each point, sorted by
+        (block, target, rank).
+    ax, ay : ndarray of shape (n_blocks * M,), float64
+        Anchor position of target j at block b, at index ``b * M + j``.
+    n_blocks : int
+        Number of sample blocks.
+    steps : ndarray of shape (n_blocks,), int64
+        Step after the update that each block stands for, increasing.
+    n_targets : int
+        M.
+    width, height, sensor_range : float
+        Field size and SR, field units.
+    out : ndarray of shape (N, 2), float64
+        Written.
+    """
+    speed = params[P_SPEED]
+    pairs = params[P_PAIRS] != 0.0
+    idle_rule = np.int64(params[P_IDLE])
+    n_windows = np.int64(params[P_WINDOWS])
+    window_blocks = np.empty(n_windows, dtype=np.int64)
+    for w in range(n_windows):
+        window_blocks[w] = np.int64(params[HEADER + 2 * n_blocks + w])
+    n_obs = observers.shape[0]
+    n_points = px.shape[0]
+    m = n_targets
+    r2 = sensor_range * sensor_range
+
+    cell, nx, ny = grid_shape_nb(width, height, sensor_range)
+    start = np.empty(n_blocks * nx * ny + 1, dtype=np.int64)
+    order = np.empty(n_points, dtype=np.int64)
+    grid_nb(px, py, pb, n_points, n_blocks, cell, nx, ny, start, order)
+
+    n_max = n_points + (m * (m - 1)) // 2 if pairs else n_points
+    cx = np.empty(max(1, n_max))
+    cy = np.empty(max(1, n_max))
+    n_fixed = fixed_points_nb(
+        px, py, pb, pj, pr, n_points, n_blocks, m, np.int64(params[P_TOP]),
+        np.int64(params[P_TIMES]), pairs, r2, cx, cy,
+    )  # fmt: skip
+    first = np.empty((m * (m + 1)) // 2, dtype=np.int64)
+    second = np.empty((m * (m + 1)) // 2, dtype=np.int64)
+    n_anchor = 0
+    if params[P_TRACK] != 0.0:
+        n_anchor = anchors_nb(
+            ax, ay, m, window_blocks[0], pairs, r2, np.int64(params[P_PARTNERS]), first, second
+        )  # fmt: skip
+    keep = params[P_KEEP] * sensor_range
+    commit = np.int64(math.floor(params[P_COMMIT] * QUANT * WEIGHT_QUANT + 0.5))
+    reach = params[P_REACH] * (speed * steps[n_blocks - 1] + sensor_range)
+    reach2 = reach * reach if params[P_REACH] > 0.0 else np.inf
+
+    mstart, mpts, valid, bonus = covers_nb(
+        observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
+        params[P_STATIC] != 0.0, params[P_STAY] != 0.0, params[P_TRAVEL] != 0.0, speed,
+        np.int64(params[P_PERIOD]), window_blocks, steps, n_blocks, m, px, py, r2, cell, nx, ny,
+        start, order, keep * keep, commit, reach2, np.int64(params[P_MAX_MOVES]),
+    )  # fmt: skip
+    width_moves = n_anchor + n_fixed + 2
+    chosen = np.empty(n_obs, dtype=np.int64)
+    greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, chosen)
+    count = local_search_nb(
+        mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, n_anchor + n_fixed,
+        np.int64(params[P_SWEEPS]), np.int64(params[P_SWAPS]), chosen,
+    )  # fmt: skip
+
+    idle = np.zeros(n_obs, dtype=np.bool_)
+    gx = np.empty(n_windows)
+    gy = np.empty(n_windows)
+    for k in range(n_obs):
+        c = chosen[k]
+        if c < 0 or not contributes_nb(mstart, mpts, pw, count, k * width_moves + c):
+            idle[k] = True
+            if c >= 0:  # it adds nothing: release its points
+                add_nb(mstart, mpts, pw, count, k * width_moves + c, -1)
+            src = observers if idle_rule == STAY else destinations
+            out[k, 0] = src[k, 0]
+            out[k, 1] = src[k, 1]
+        else:
+            move_goals_nb(
+                k, c, observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
+                window_blocks, m, gx, gy,
+            )  # fmt: skip
+            out[k, 0] = gx[0]
+            out[k, 1] = gy[0]
+    if idle_rule == SEEK:
+        seek_nb(
+            observers, idle, cx, cy, n_fixed, n_blocks, params[P_HORIZON], px, py, pw, count,
+            r2, cell, nx, ny, start, order, out,
+        )  # fmt: skip
+
+
+@jit
+def plan_greedy_nb(
+    params, observers, destinations, tprev, tnext, toffset, tlength, xy, indptr, indices, lengths,
+    width, height, sensor_range, target_speed, u_turns, out,
+):  # fmt: skip
+    """One planning call of ``greedy-predictive``; writes the (N, 2) destinations into ``out``.
+
+    Arguments as in ``_kernels.dispatch.plan_nb``; ``params`` as in the module docstring.
+    """
+    n_blocks = np.int64(params[P_BLOCKS])
+    max_paths = np.int64(params[P_MAX_PATHS])
+    steps = np.empty(n_blocks, dtype=np.int64)
+    weights = np.empty(n_blocks, dtype=np.int64)
+    for b in range(n_blocks):
+        steps[b] = np.int64(params[HEADER + b])
+        weights[b] = np.int64(params[HEADER + n_blocks + b])
+    m = tprev.shape[0]
+    cap = n_blocks * m * max_paths
+    px = np.empty(cap)
+    py = np.empty(cap)
+    pw = np.empty(cap, dtype=np.int64)
+    pb = np.empty(cap, dtype=np.int64)
+    pj = np.empty(cap, dtype=np.int64)
+    pr = np.empty(cap, dtype=np.int64)
+    ax = np.empty(n_blocks * m)
+    ay = np.empty(n_blocks * m)
+    n = collect_points_nb(
+        xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, target_speed, u_turns,
+        steps, weights, n_blocks, max_paths, np.int64(params[P_ANCHOR]), px, py, pw, pb, pj, pr,
+        ax, ay,
+    )  # fmt: skip
+    plan_points_nb(
+        params, observers, destinations, px[:n], py[:n], pw[:n], pb[:n], pj[:n], pr[:n], ax, ay,
+        n_blocks, steps, m, width, height, sensor_range, out,
+    )  # fmt: skip

@@ -1,0 +1,270 @@
+"""``greedy-predictive``: kernel against its NumPy twin, degenerate inputs, and small behaviours."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ctograph
+from ctograph import targets
+from ctograph._kernels import greedy as kernels
+from ctograph._kernels.greedy import plan_greedy_nb
+from ctograph.config import ConfigError, Scenario
+from ctograph.controllers import StateView, available, make
+from ctograph.controllers.greedy import GreedyPredictive, plan_greedy_np, schedule
+from ctograph.graph import from_edges
+from ctograph.loop import BACKENDS
+from ctograph.world import World
+
+NAME = "greedy-predictive"
+
+#: Parameter sets that switch the parts of the planner on and off.
+VARIANTS = [
+    {},
+    {"track": False},
+    {"static": False, "pairs": False},
+    {"travel": False, "stay": False, "local_sweeps": 0},
+    {"idle": "stay", "commit": 0.0, "swap_sweeps": 2},
+    {"idle": "keep", "anchor": "likely", "aim": 0.5},
+    {"max_paths": 1, "n_samples": 1, "horizon": 1},
+    {"spacing": "geometric", "discount": 0.9, "tail_weight": 0.5, "lookahead": 6},
+    {"max_moves": 0, "max_partners": 2, "reach": 0.5, "candidate_times": 0, "n_top": 2},
+    {"track": False, "static": False, "stay": False},
+]
+
+
+def _state(prev, nxt, offset, graph):
+    prev = np.asarray(prev, np.int64)
+    nxt = np.asarray(nxt, np.int64)
+    length = np.array([graph.lengths[_slot(graph, u, v)] for u, v in zip(prev, nxt, strict=True)])
+    offset = np.asarray(offset, np.float64)
+    return targets.TargetState(prev, nxt, offset, length, np.zeros(prev.shape[0], np.int64))
+
+
+def _slot(graph, u, v):
+    row = graph.indices[graph.indptr[u] : graph.indptr[u + 1]]
+    return graph.indptr[u] + int(np.flatnonzero(row == v)[0])
+
+
+def plan_both(graph, state, observers, destinations, scenario, **params):
+    """Destinations from the kernel and from the NumPy twin."""
+    p = GreedyPredictive(**params).kernel_params(scenario)
+    observers = np.ascontiguousarray(observers, dtype=np.float64)
+    destinations = np.ascontiguousarray(destinations, dtype=np.float64)
+    outs = []
+    for fn in (plan_greedy_nb, plan_greedy_np):
+        out = np.full((observers.shape[0], 2), np.nan)
+        fn(
+            p, observers, destinations, state.prev, state.next, state.offset, state.length,
+            graph.xy, graph.indptr, graph.indices, graph.lengths, float(scenario.width),
+            float(scenario.height), float(scenario.sensor_range), float(scenario.target_speed),
+            bool(scenario.u_turns), out,
+        )  # fmt: skip
+        outs.append(out)
+    return outs
+
+
+def _inside(out, width, height):
+    return (
+        np.isfinite(out).all()
+        and (out[:, 0] >= 0).all()
+        and (out[:, 0] <= width).all()
+        and (out[:, 1] >= 0).all()
+        and (out[:, 1] <= height).all()
+    )
+
+
+# ----------------------------------------------------------------------------- interface
+def test_registered_with_documented_parameters():
+    assert NAME in available()
+    ctrl = make(NAME)
+    assert set(ctrl.params) == set(GreedyPredictive.PARAMS)
+    for name, param in GreedyPredictive.PARAMS.items():
+        assert param.doc, name
+        assert f"{name} :" in GreedyPredictive.__doc__, name
+    with pytest.raises(ConfigError, match="local_sweeps"):
+        make(NAME, local_sweeps=-1)
+    with pytest.raises(ConfigError, match="idle"):
+        make(NAME, idle="wander")
+
+
+def test_horizon_and_parameter_vector():
+    ctrl = make(NAME)
+    base = Scenario()
+    scale = ctrl.params["horizon_scale"]
+    assert ctrl.horizon(base) == math.ceil(scale * 15.0)
+    assert make(NAME, horizon_scale=1.0).horizon(base.replace(update_rate=0.05)) == 20  # P
+    assert make(NAME, horizon_scale=1.0, lookahead=8).horizon(base.replace(update_rate=0.05)) == 28
+    assert make(NAME, horizon=7).horizon(base) == 7
+    v = ctrl.kernel_params(base)
+    n = int(v[0])
+    h = kernels.HEADER
+    steps, weights = v[h : h + n], v[h + n : h + 2 * n]
+    assert v.shape == (h + 2 * n + int(v[12]),)
+    assert np.all(np.diff(steps) > 0) and steps[0] >= 1 and steps[-1] <= ctrl.horizon(base)
+    assert np.all(weights >= 0)
+
+
+@pytest.mark.parametrize("spacing", ["uniform", "geometric"])
+@pytest.mark.parametrize(("horizon", "n_samples", "period"), [(24, 6, 4), (5, 8, 1), (40, 7, 20)])
+def test_schedule_blocks_cover_the_horizon(spacing, horizon, n_samples, period):
+    steps, weights, windows = schedule(horizon, n_samples, period, spacing=spacing)
+    n = min(n_samples, horizon)
+    assert steps.shape == weights.shape == (n,)
+    # undiscounted: the weights add up to one unit per step of the horizon
+    assert weights.sum() == kernels.WEIGHT_QUANT * horizon
+    assert np.all(np.diff(steps) > 0) and 1 <= steps[0] and steps[-1] <= horizon
+    assert windows.shape == (-(-int(steps[-1]) // period),)
+    assert np.all((0 <= windows) & (windows < n))
+
+
+def test_schedule_discount_and_tail():
+    _, w, _ = schedule(8, 8, 4, discount=0.5, tail_weight=0.0)
+    q = kernels.WEIGHT_QUANT
+    assert w.tolist() == [q, q // 2, q // 4, q // 8, 0, 0, 0, 0]
+
+
+# ------------------------------------------------------------------------ kernel vs twin
+@pytest.mark.parametrize("params", VARIANTS)
+def test_kernel_matches_twin_on_random_states(params):
+    scenario = Scenario(n_observers=5, n_targets=7, n_vertices=14, update_rate=0.5)
+    for seed in (0, 1):
+        world = World.build(scenario, seed)
+        g = world.graph
+        state = world.targets.copy()
+        rng = np.random.default_rng(seed)
+        for _ in range(int(rng.integers(0, 60))):
+            targets.advance(g, state, scenario.target_speed, True, world.streams.branches_key)
+        observers = rng.uniform(0, 150, (5, 2))
+        destinations = np.where(rng.random((5, 1)) < 0.5, observers, rng.uniform(0, 150, (5, 2)))
+        a, b = plan_both(g, state, observers, destinations, scenario, **params)
+        assert np.array_equal(a, b)
+        assert _inside(a, 150.0, 150.0)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"update_rate": 1.0},
+        {"update_rate": 0.05, "sensor_range": 5.0},
+        {"update": "lossy", "update_rate": 0.5},
+        {"u_turns": False, "target_speed": 0.9},
+    ],
+)
+def test_backends_give_the_same_counts(changes):
+    scenario = Scenario(n_steps=40, n_observers=6, n_targets=10, n_vertices=16, **changes)
+    scenario = scenario.replace(algorithm=NAME)
+    runs = [ctograph.simulate(scenario, seed=3, backend=b) for b in BACKENDS]
+    assert all(np.array_equal(runs[0].counts, r.counts) for r in runs[1:])
+    assert runs[0].n_plans > 0
+
+
+# ------------------------------------------------------------------------- degenerate inputs
+def _tiny(sensor_range=2.0, target_speed=0.5, width=20.0, height=20.0, update_rate=0.25):
+    return Scenario(
+        width=width,
+        height=height,
+        sensor_range=sensor_range,
+        target_speed=target_speed,
+        update_rate=update_rate,
+        n_vertices=3,
+    )
+
+
+@pytest.mark.parametrize("params", VARIANTS)
+@pytest.mark.parametrize(
+    ("case", "scenario"),
+    [
+        ("still targets", _tiny(target_speed=0.0)),
+        ("fast targets", _tiny(target_speed=3.0)),
+        ("huge sensor", _tiny(sensor_range=500.0)),
+        ("tiny sensor", _tiny(sensor_range=1e-6)),
+        ("every step", _tiny(update_rate=1.0)),
+        ("rare updates", _tiny(update_rate=0.05)),
+    ],
+)
+def test_degenerate_inputs_give_finite_destinations_in_the_field(star, params, case, scenario):
+    # every target on the same spot, observers on top of each other and outside the graph
+    state = _state([0, 0, 0], [1, 1, 1], [0.5, 0.5, 0.5], star)
+    corners = np.array([[0.0, 0.0], [20.0, 20.0]])
+    for observers in (np.full((4, 2), 10.0), corners, np.zeros((1, 2))):
+        a, b = plan_both(star, state, observers, observers[::-1], scenario, **params)
+        assert np.array_equal(a, b), case
+        assert _inside(a, scenario.width, scenario.height), case
+
+
+def test_single_target_many_observers(path3):
+    scenario = _tiny()
+    state = _state([0], [1], [1.0], path3)
+    obs = np.array([[1.0, 0.5], [6.0, 0.0], [9.0, 9.0]])
+    a, b = plan_both(path3, state, obs, obs, scenario)
+    assert np.array_equal(a, b) and _inside(a, 20.0, 20.0)
+
+
+# ----------------------------------------------------------------------------- behaviour
+def test_an_observer_on_a_still_target_stays(triangle):
+    scenario = _tiny(target_speed=0.0)
+    state = _state([0], [1], [1.5], triangle)  # the target sits at (1.5, 0)
+    obs = np.array([[1.5, 0.0]])
+    a, _ = plan_both(triangle, state, obs, np.array([[9.0, 9.0]]), scenario)
+    assert np.allclose(a, [[1.5, 0.0]])
+
+
+def test_each_observer_takes_the_target_it_can_reach():
+    line = from_edges([[0.0, 0.0], [100.0, 0.0]], [[0, 1]])
+    scenario = _tiny(sensor_range=5.0, target_speed=0.0, width=100.0, height=20.0)
+    state = _state([0, 0], [1, 1], [5.0, 95.0], line)
+    obs = np.array([[10.0, 5.0], [90.0, 5.0]])
+    a, b = plan_both(line, state, obs, obs, scenario)
+    assert np.array_equal(a, b)
+    assert np.hypot(*(a[0] - [5.0, 0.0])) <= 5.0
+    assert np.hypot(*(a[1] - [95.0, 0.0])) <= 5.0
+
+
+def test_a_far_idle_observer_heads_for_the_uncovered_target():
+    line = from_edges([[0.0, 0.0], [100.0, 0.0]], [[0, 1]])
+    scenario = _tiny(sensor_range=5.0, target_speed=0.0, width=100.0, height=100.0)
+    state = _state([0], [1], [5.0], line)
+    obs = np.array([[90.0, 90.0]])
+    for idle, expect_move in (("seek", True), ("keep", False)):
+        a, _ = plan_both(line, state, obs, obs, scenario, idle=idle)
+        moved = np.hypot(*(a[0] - [5.0, 0.0])) <= 5.0
+        assert moved == expect_move
+
+
+def test_beats_kmeans_on_short_runs():
+    scenario = Scenario(n_steps=300)
+    for seed in (0, 1):
+        ours = ctograph.simulate(scenario, NAME, seed=seed).rho
+        theirs = ctograph.simulate(scenario, "kmeans", seed=seed).rho
+        assert ours > theirs
+
+
+@pytest.mark.parametrize("kind", ["one-spot", "more-observers", "one-target"])
+def test_plan_through_the_controller_on_degenerate_worlds(kind):
+    n, m = {"one-spot": (6, 10), "more-observers": (9, 3), "one-target": (4, 1)}[kind]
+    for seed in range(3):
+        world = World.build(Scenario(n_observers=n, n_targets=m, n_vertices=8), seed)
+        ts = world.targets.copy()
+        if kind == "one-spot":  # every target at the same point
+            for a in (ts.prev, ts.next, ts.offset, ts.length):
+                a[:] = a[0]
+        rng = np.random.default_rng(seed)
+        obs = rng.uniform(0, 150, (n, 2))
+        obs[: n // 2] = rng.choice([0.0, 150.0], (n // 2, 2))  # corners and edges
+        scenario = world.scenario.replace(algorithm=NAME)
+        outs = []
+        for backend in ("numba", "numpy"):
+            ctrl = make(NAME)
+            ctrl.backend = backend
+            view = StateView(
+                0, seed, obs, obs.copy(), targets.positions(world.graph, ts), ts.prev, ts.next,
+                ts.offset, ts.length, world.graph, scenario, np.random.default_rng(0),
+                world.streams.controller_key,
+            )  # fmt: skip
+            ctrl.reset(view)
+            out = ctrl.plan(view)
+            assert out.shape == (n, 2) and _inside(out, 150.0, 150.0)
+            outs.append(out)
+        assert np.array_equal(*outs)
