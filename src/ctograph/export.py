@@ -45,6 +45,7 @@ def save_npz(result: RunResult, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    _usual_permissions(tmp)
     try:
         with os.fdopen(fd, "wb") as fh:
             np.savez_compressed(
@@ -62,6 +63,13 @@ def save_npz(result: RunResult, path) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _usual_permissions(path) -> None:
+    """mkstemp creates 0600; give the file what the umask gives an ordinary new file."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def load_npz(path) -> dict:

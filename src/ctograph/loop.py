@@ -126,16 +126,23 @@ def _run_compiled(world: World, scenario: Scenario, ctrl: CompiledController, re
     work_i = np.zeros(max(1, n_int), dtype=np.int64)
     params = np.ascontiguousarray(ctrl.kernel_params(s), dtype=np.float64)
     st = world.streams
-    start = time.perf_counter()
-    calls = run_nb(
+    args = (
         ctrl.kernel_id, params, g.xy, g.indptr, g.indices, g.lengths,
         obs, dest, t_state.prev, t_state.next, t_state.offset, t_state.length,
         t_state.decisions,
         float(s.width), float(s.height), float(s.sensor_range), float(s.target_speed),
-        float(s.observer_speed), bool(s.u_turns), T, s.period, s.update == "lossy",
-        float(s.update_rate), np.uint64(st.branches_key), np.uint64(st.losses_key),
-        np.uint64(st.controller_key), work_f, work_i, counts, record, obs_track, tgt_track,
+        float(s.observer_speed), bool(s.u_turns),
     )  # fmt: skip
+    if not run_nb.signatures:
+        # compile (or load from the cache) with a zero-step run, outside the timing
+        run_nb(*args, 0, s.period, s.update == "lossy", float(s.update_rate),
+               np.uint64(0), np.uint64(0), np.uint64(0), work_f, work_i, counts, False,
+               obs_track, tgt_track)  # fmt: skip
+    start = time.perf_counter()
+    calls = run_nb(*args, T, s.period, s.update == "lossy", float(s.update_rate),
+                   np.uint64(st.branches_key), np.uint64(st.losses_key),
+                   np.uint64(st.controller_key), work_f, work_i, counts, record,
+                   obs_track, tgt_track)  # fmt: skip
     wall = time.perf_counter() - start
     return _result(
         world, scenario, counts, wall, int(calls), "compiled", record, obs_track, tgt_track

@@ -90,6 +90,9 @@ def save_snapshot(result: RunResult, path, step: int | None = None) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
+    from ctograph.export import _usual_permissions
+
+    _usual_permissions(tmp)
     try:
         fig.savefig(tmp, format="png", bbox_inches="tight")
         os.replace(tmp, path)
