@@ -242,10 +242,6 @@ def test_run_key_is_stable_across_processes(tmp_path):
 
 # ------------------------------------------------------------------ table 1
 def test_table1_spec():
-    from ctograph.controllers import available
-
-    if not {"kmeans", "hc", "hch", "hchp"} <= set(available()):
-        pytest.skip("the paper's controllers are not registered")
     s = table1_sweep()
     assert [c.label for c in s.controllers] == ["kmeans", "hc", "hch", "hchp"]
     assert len(s.cells) == 13 and s.n_runs == 1040 and s.seeds == tuple(range(20))
