@@ -11,7 +11,9 @@ RV and UR), seeds 0..19, it runs
 and computes each world's upper bound rho* (the start-aware bound of
 :mod:`ctograph.bound`: observers able to teleport, but not before they could
 have got there). The base configuration appears in all three sweeps; it is
-simulated once and reported in each.
+simulated once and reported in each. Since the defaults were chosen on those
+seeds, the comparison with the paper's controllers is run again on fresh
+seeds 20..39.
 
 Every comparison is paired: the same seed gives every controller the same
 graph, start and target trajectories (SPEC.md 7). The 95% confidence interval
@@ -28,8 +30,9 @@ Run from the repository root::
 It writes ``docs/planner-ablation.csv`` (one row per run or bound) and
 ``docs/planner-latency.json``, prints the tables and, with ``--write-doc``,
 puts them between the markers of ``docs/planner.md``. ``--from-csv`` makes
-the tables from the stored CSV and JSON without simulating; ``--quick`` runs
-4 seeds and no bounds (a smoke test, not for the doc).
+the tables from the stored CSV and JSON without simulating;
+``--holdout-only`` runs only the check on seeds 20..39 and merges it into the
+CSV; ``--quick`` runs 4 seeds and no bounds (a smoke test, not for the doc).
 """
 
 from __future__ import annotations
@@ -58,6 +61,8 @@ END = "<!-- END GENERATED TABLES -->"
 OURS = "greedy-predictive"
 OTHERS = ("kmeans", "hc", "hch", "hchp")
 SEEDS = tuple(range(20))
+#: Fresh seeds for a check of the main comparison (the defaults were chosen on SEEDS).
+HOLDOUT = tuple(range(20, 40))
 BASE = {"sensor_range": 15.0, "target_speed": 0.5, "update_rate": 0.25}
 SWEEPS = (
     ("SR", "sensor_range", (5.0, 10.0, 15.0, 20.0, 25.0)),
@@ -149,12 +154,12 @@ def _world_key(key: str) -> str:
 
 
 # ----------------------------------------------------------------------------- running
-def run_one(key: str, controller: str, variant: str, seed: int) -> dict:
-    """rho of one run."""
+def run_one(key: str, controller: str, variant: str, seed: int, kind: str = "run") -> dict:
+    """rho of one run (``kind`` "holdout" for the runs on fresh seeds)."""
     params = VARIANTS[variant] if controller == OURS else {}
     scenario = Scenario(**_cell(key), algorithm=controller, params=params)
     r = simulate(scenario, seed=seed)
-    return {"kind": "run", "key": key, "controller": controller, "variant": variant,
+    return {"kind": kind, "key": key, "controller": controller, "variant": variant,
             "seed": seed, "rho": r.rho, "wall": r.wall_seconds}  # fmt: skip
 
 
@@ -203,10 +208,12 @@ def measure_latency(seeds=LATENCY_SEEDS) -> dict:
     }
 
 
-def simulate_all(jobs: int, seeds, bounds: bool, variants) -> list[dict]:
+def simulate_all(jobs: int, seeds, bounds: bool, variants, holdout=()) -> list[dict]:
     keys = sorted({c[3] for c in columns()})
     tasks = [(run_one, (k, name, "", s)) for k in keys for name in OTHERS for s in seeds]
     tasks += [(run_one, (k, OURS, v, s)) for k in keys for v in variants for s in seeds]
+    for name, variant in [(OURS, "full")] + [(name, "") for name in OTHERS]:
+        tasks += [(run_one, (k, name, variant, s, "holdout")) for k in keys for s in holdout]
     if bounds:
         worlds = sorted({_world_key(k) for k in keys})
         tasks += [(bound_one, (w, s)) for w in worlds for s in seeds]
@@ -215,8 +222,11 @@ def simulate_all(jobs: int, seeds, bounds: bool, variants) -> list[dict]:
     start = time.perf_counter()
     rows = Parallel(n_jobs=jobs, verbose=0)(delayed(f)(*a) for f, a in tasks)
     print(f"{len(rows)} runs and bounds in {time.perf_counter() - start:.0f} s")
-    return sorted(rows, key=lambda r: (r["kind"], r["key"], r["controller"], r["variant"],
-                                       r["seed"]))  # fmt: skip
+    return sorted(rows, key=_order)
+
+
+def _order(r):
+    return (r["kind"], r["key"], r["controller"], r["variant"], r["seed"])
 
 
 def write_csv(rows, path=CSV) -> None:
@@ -242,10 +252,12 @@ def read_csv(path=CSV) -> list[dict]:
 class Results:
     """rho by (scenario key, controller, variant), as an array over the seeds."""
 
-    def __init__(self, rows):
+    def __init__(self, rows, kinds=("run", "bound")):
         self.data: dict[tuple[str, str, str], dict[int, float]] = {}
         for r in rows:
-            key = r["key"] if r["kind"] == "run" else _world_key(r["key"])
+            if r["kind"] not in kinds:
+                continue
+            key = r["key"] if r["kind"] != "bound" else _world_key(r["key"])
             self.data.setdefault((key, r["controller"], r["variant"]), {})[r["seed"]] = r["rho"]
 
     def get(self, key, controller, variant=""):
@@ -298,6 +310,28 @@ def table_main(res: Results) -> str:
             f"| {sweep} = {value:g} | {ours.mean():.3f} ({ours.std(ddof=1):.3f}) | {best} | "
             f"{others[best].mean():.3f} ({others[best].std(ddof=1):.3f}) | {_fmt_ci(mean, half)} |"
             f" {win} | {b_txt} | {l_txt} | {c_txt} |"
+        )
+    return "\n".join(lines)
+
+
+def table_holdout(res: Results) -> str:
+    lines = [
+        "| column | greedy-predictive | best other | its rho | difference, 95% CI | wins |",
+        "|---|---|---|---|---|---|",
+    ]
+    for sweep, _field, value, key in columns():
+        ours = res.get(key, OURS, "full")
+        others = {name: res.get(key, name) for name in OTHERS}
+        others = {k: v for k, v in others.items() if v is not None}
+        if ours is None or not others:
+            continue
+        best = max(others, key=lambda k: others[k].mean())
+        mean, half, _ = paired(ours, others[best])
+        win = "yes" if mean - half > 0 else "**no**"
+        lines.append(
+            f"| {sweep} = {value:g} | {ours.mean():.3f} ({ours.std(ddof=1):.3f}) | {best} | "
+            f"{others[best].mean():.3f} ({others[best].std(ddof=1):.3f}) | {_fmt_ci(mean, half)} |"
+            f" {win} |"
         )
     return "\n".join(lines)
 
@@ -390,6 +424,9 @@ def report(rows, lat, variants) -> str:
         table_main(res),
         "\n### Every controller, mean (sd)\n",
         table_others(res),
+        "\n### Check on fresh seeds 20..39\n",
+        "The defaults were chosen on seeds 0..19; the main comparison again on seeds 20..39.\n",
+        table_holdout(Results(rows, kinds=("holdout",))),
         "\n### Ablation: each variant minus `full` (rho)\n",
         "Pooled over the 13 distinct scenarios x 20 seeds (the base configuration once),"
         " then the worst and best column with their 95% CI, and how many of the 15 columns"
@@ -428,6 +465,11 @@ def main(argv=None) -> None:
     ap.add_argument("--write-doc", action="store_true", help="update docs/planner.md")
     ap.add_argument("--quick", action="store_true", help="4 seeds, no bounds, no files")
     ap.add_argument("--no-bounds", action="store_true", help="skip the bounds rho*")
+    ap.add_argument(
+        "--holdout-only",
+        action="store_true",
+        help="run only the check on seeds 20..39 and merge it into the stored CSV",
+    )
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS), help="variants to run")
     ap.add_argument("--csv", type=Path, default=CSV, help=f"results file (default {CSV})")
     args = ap.parse_args(argv)
@@ -438,10 +480,17 @@ def main(argv=None) -> None:
     if args.from_csv:
         rows = read_csv(args.csv)
         lat = json.loads(LATENCY.read_text()) if LATENCY.exists() else None
+    elif args.holdout_only:
+        rows = [r for r in read_csv(args.csv) if r["kind"] != "holdout"]
+        rows += simulate_all(args.jobs, (), bounds=False, variants=[], holdout=HOLDOUT)
+        rows.sort(key=_order)
+        write_csv(rows, args.csv)
+        lat = json.loads(LATENCY.read_text()) if LATENCY.exists() else None
     else:
         seeds = SEEDS[:4] if args.quick else SEEDS
         bounds = not (args.quick or args.no_bounds)
-        rows = simulate_all(args.jobs, seeds, bounds=bounds, variants=variants)
+        holdout = () if args.quick else HOLDOUT
+        rows = simulate_all(args.jobs, seeds, bounds=bounds, variants=variants, holdout=holdout)
         lat = measure_latency(LATENCY_SEEDS[:1] if args.quick else LATENCY_SEEDS)
         if not args.quick:
             write_csv(rows, args.csv)
