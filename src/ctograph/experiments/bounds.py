@@ -366,21 +366,9 @@ def _chunks(items: list[tuple[str, object, int]], workers: int, chunk_size: int 
 
 
 def _execute(chunks, workers: int) -> Iterator[dict[str, list]]:
-    if workers == 1 or len(chunks) <= 1:
-        for chunk in chunks:
-            yield bound_chunk(chunk)
-        return
-    from joblib import Parallel, delayed, parallel_config
+    from ctograph.experiments.runner import _execute_local
 
-    with parallel_config(backend="loky", inner_max_num_threads=1):
-        parallel = Parallel(
-            n_jobs=workers, return_as="generator_unordered", batch_size=1, pre_dispatch="all"
-        )
-        gen = parallel(delayed(bound_chunk)(c) for c in chunks)
-        try:
-            yield from gen
-        finally:
-            gen.close()
+    return _execute_local(chunks, workers, task=bound_chunk)
 
 
 def _check_chunk_size(chunk_size) -> None:

@@ -196,11 +196,13 @@ def _connect(scheduler: str):
 
 
 # ------------------------------------------------------------------ execute
-def _execute_local(chunks, workers: int) -> Iterator[dict[str, list]]:
-    if workers == 1 or len(chunks) == 1:
+def _execute_local(chunks, workers: int, task: Callable | None = None) -> Iterator[dict[str, list]]:
+    """Run ``task`` (default :func:`run_chunk`) on each chunk, in loky workers if > 1."""
+    task = run_chunk if task is None else task
+    if workers == 1 or len(chunks) <= 1:
         _limit_threads()
         for chunk in chunks:
-            yield run_chunk(chunk)
+            yield task(chunk)
         return
     from joblib import Parallel, delayed, parallel_config
 
@@ -208,7 +210,7 @@ def _execute_local(chunks, workers: int) -> Iterator[dict[str, list]]:
         parallel = Parallel(
             n_jobs=workers, return_as="generator_unordered", batch_size=1, pre_dispatch="all"
         )
-        gen = parallel(delayed(run_chunk)(c) for c in chunks)
+        gen = parallel(delayed(task)(c) for c in chunks)
         try:
             yield from gen
         finally:
