@@ -11,7 +11,12 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from ctograph import prediction, targets
-from ctograph._kernels.prediction import predict_nb, predict_states_nb
+from ctograph._kernels.prediction import (
+    PACK_BLOCK,
+    predict_nb,
+    predict_packed_nb,
+    predict_states_nb,
+)
 from ctograph.graph import delaunay, from_edges
 from ctograph.prediction import Prediction, predict, predict_np, predict_states_np
 from ctograph.targets import TargetState
@@ -539,6 +544,28 @@ def test_default_kernels_agree_exactly(world, max_paths):
     ref = predict(g, s, distance, 1, u_turns, max_paths)  # the wrapper, same defaults
     assert np.array_equal(outs[0][0], ref.xy, equal_nan=True)
     assert np.array_equal(outs[0][1], ref.prob) and np.array_equal(outs[0][2], ref.count)
+
+
+@pytest.mark.parametrize("n_targets", [1, 5, PACK_BLOCK, 2 * PACK_BLOCK + 37])
+@pytest.mark.parametrize("max_paths", [1, 3, 16])
+def test_packed_prediction_is_the_padded_one_without_its_padding(n_targets, max_paths):
+    rng = np.random.default_rng(n_targets * 100 + max_paths)
+    g = delaunay(30, 150.0, 150.0, rng)
+    s = targets.place(g, n_targets, rng)
+    distance = 1.5 * g.lengths.mean()
+    args = (g.xy, g.indptr, g.indices, g.lengths, s.prev, s.next, s.offset, s.length, distance,
+            True, max_paths)  # fmt: skip
+    rows = n_targets * max_paths
+    xy, prob, count = np.empty((rows, 2)), np.empty(rows), np.empty(n_targets, dtype=np.int64)
+    predict_nb(*args, xy, prob, count)
+    p_xy, p_prob = np.full((rows, 2), 7.0), np.full(rows, 7.0)
+    p_first, p_count = np.full(n_targets, -7), np.full(n_targets, -7)
+    used = predict_packed_nb(*args, p_xy, p_prob, p_first, p_count)
+    assert used == count.sum() and np.array_equal(p_count, count)
+    assert np.array_equal(p_first, np.cumsum(count) - count)
+    keep = (np.arange(rows) % max_paths) < np.repeat(count, max_paths)
+    assert np.array_equal(p_xy[:used], xy[keep]) and np.array_equal(p_prob[:used], prob[keep])
+    assert (p_xy[used:] == 7.0).all() and (p_prob[used:] == 7.0).all()  # nothing written beyond
 
 
 def test_states_kernels_are_the_documented_twins():

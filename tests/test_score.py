@@ -8,6 +8,7 @@ from scipy.spatial.distance import pdist
 
 from ctograph import metric
 from ctograph._kernels.score import (
+    packed_first,
     score_nb,
     scores_np,
     select_nb,
@@ -15,19 +16,24 @@ from ctograph._kernels.score import (
     select_workspace,
     spread_nb,
     spreads_np,
+    strided_first,
 )
 
 
-def _select_nb(cand, base, pts, w, stride, counts, sr, ties, unit):
+def _select_nb(cand, base, pts, w, first, counts, sr, ties, unit):
     n_f, n_i = select_workspace(base.shape[0], counts.shape[0], pts.shape[0])
     # scratch full of garbage: the kernel must not rely on it being zeroed
     work_f = np.full(n_f, np.nan)
     work_i = np.full(n_i, -7, dtype=np.int64)
-    return select_nb(cand, base, pts, w, stride, counts, sr, ties, unit, work_f, work_i)
+    return select_nb(cand, base, pts, w, first, counts, sr, ties, unit, work_f, work_i)
 
 
 def _random_case(rng, lattice=False, unit=None):
-    """Random candidates around a base, grouped weighted points; optionally on a lattice (ties)."""
+    """Random candidates around a base, grouped weighted points; optionally on a lattice (ties).
+
+    The groups are stored either padded to a fixed stride (nan rows between
+    them) or packed one after another.
+    """
     n = int(rng.integers(1, 7))
     m = int(rng.integers(1, 9))
     c = int(rng.integers(0, 25))
@@ -35,16 +41,22 @@ def _random_case(rng, lattice=False, unit=None):
     width = 40.0
     base = rng.uniform(0, width, (n, 2))
     cand = np.clip(base[None] + rng.uniform(-8, 8, (c, n, 2)), 0, width)
-    pts = rng.uniform(0, width, (m * stride, 2))
+    counts = rng.integers(1, stride + 1, m).astype(np.int64)
+    if rng.random() < 0.5:
+        first = strided_first(m, stride)
+        pts = rng.uniform(0, width, (m * stride, 2))
+        pts[np.arange(m * stride) % stride >= np.repeat(counts, stride)] = np.nan  # padding rows
+    else:
+        first = packed_first(counts)
+        pts = rng.uniform(0, width, (int(counts.sum()), 2))
     if lattice:  # integer coordinates: many exact ties and points exactly at SR
         base, cand, pts = np.round(base), np.round(cand), np.round(pts)
-    counts = rng.integers(1, stride + 1, m).astype(np.int64)
-    pts[np.arange(m * stride) % stride >= np.repeat(counts, stride)] = np.nan  # padding rows
     if unit is None:
         unit = bool(rng.random() < 0.5)
-    w = np.ones(m * stride) if unit else rng.choice([0.125, 0.25, 0.5, 1 / 3, 0.1, 0.7], m * stride)
+    rows = pts.shape[0]
+    w = np.ones(rows) if unit else rng.choice([0.125, 0.25, 0.5, 1 / 3, 0.1, 0.7], rows)
     sr = float(rng.choice([3.0, 5.0, 10.0]))
-    return cand, base, pts, w, stride, counts, sr, unit
+    return cand, base, pts, w, first, counts, sr, unit
 
 
 def test_score_is_the_count_of_observed_targets():
@@ -55,14 +67,16 @@ def test_score_is_the_count_of_observed_targets():
         pts = rng.uniform(0, 50, (m, 2))
         ones, counts = np.ones(m), np.ones(m, dtype=np.int64)
         expected = metric.count_np(config, pts, 9.0)
-        assert score_nb(config, pts, ones, 1, counts, 9.0) == expected
-        assert scores_np(config[None], pts, ones, 1, counts, 9.0)[0] == expected
+        first = strided_first(m, 1)
+        assert score_nb(config, pts, ones, first, counts, 9.0) == expected
+        assert scores_np(config[None], pts, ones, first, counts, 9.0)[0] == expected
 
 
 def test_score_counts_a_point_exactly_at_the_sensor_range():
     config = np.array([[0.0, 0.0]])
     pts = np.array([[3.0, 4.0], [3.0, 4.000001]])
-    assert score_nb(config, pts, np.ones(2), 1, np.ones(2, dtype=np.int64), 5.0) == 1.0
+    ones = np.ones(2, dtype=np.int64)
+    assert score_nb(config, pts, np.ones(2), strided_first(2, 1), ones, 5.0) == 1.0
 
 
 def test_expected_score_sums_probabilities_of_covered_points():
@@ -71,8 +85,9 @@ def test_expected_score_sums_probabilities_of_covered_points():
     pts = np.array([[1.0, 0.0], [50.0, 0.0], [0.0, 2.0], [np.nan, np.nan]])
     w = np.array([0.25, 0.75, 1.0, 0.0])
     counts = np.array([2, 1])
-    assert score_nb(config, pts, w, 2, counts, 5.0) == 1.25
-    assert scores_np(config[None], pts, w, 2, counts, 5.0)[0] == 1.25
+    first = np.array([0, 2])
+    assert score_nb(config, pts, w, first, counts, 5.0) == 1.25
+    assert scores_np(config[None], pts, w, first, counts, 5.0)[0] == 1.25
 
 
 def test_spread_is_the_sum_of_pairwise_distances():
@@ -89,9 +104,9 @@ def test_spread_is_the_sum_of_pairwise_distances():
 @given(seed=st.integers(0, 2**32 - 1), lattice=st.booleans(), ties=st.booleans())
 def test_kernel_selects_exactly_as_the_reference(seed, lattice, ties):
     rng = np.random.default_rng(seed)
-    cand, base, pts, w, stride, counts, sr, unit = _random_case(rng, lattice)
-    got = _select_nb(cand, base, pts, w, stride, counts, sr, ties, unit)
-    want = select_np(cand, base, pts, w, stride, counts, sr, ties)
+    cand, base, pts, w, first, counts, sr, unit = _random_case(rng, lattice)
+    got = _select_nb(cand, base, pts, w, first, counts, sr, ties, unit)
+    want = select_np(cand, base, pts, w, first, counts, sr, ties)
     assert got[0] == want[0]
     assert got[1] == want[1] and got[2] == want[2]
 
@@ -99,16 +114,16 @@ def test_kernel_selects_exactly_as_the_reference(seed, lattice, ties):
 def test_unit_flag_changes_nothing_but_speed():
     rng = np.random.default_rng(3)
     for _ in range(300):
-        cand, base, pts, w, stride, counts, sr, _ = _random_case(rng, lattice=True, unit=True)
-        a = _select_nb(cand, base, pts, w, stride, counts, sr, True, True)
-        b = _select_nb(cand, base, pts, w, stride, counts, sr, True, False)
+        cand, base, pts, w, first, counts, sr, _ = _random_case(rng, lattice=True, unit=True)
+        a = _select_nb(cand, base, pts, w, first, counts, sr, True, True)
+        b = _select_nb(cand, base, pts, w, first, counts, sr, True, False)
         assert a == b
 
 
 def test_the_rule_by_hand():
     base = np.array([[0.0, 0.0], [1.0, 0.0]])
     pts = np.array([[20.0, 0.0]])
-    one = (np.ones(1), 1, np.ones(1, dtype=np.int64), 15.0)
+    one = (np.ones(1), strided_first(1, 1), np.ones(1, dtype=np.int64), 15.0)
     reach = np.array([[[0.0, 0.0], [5.0, 0.0]]])  # covers the target exactly at SR
     tie_wider = np.array([[[0.0, 0.0], [2.0, 0.0]]])  # same score, more spread
     tie_narrower = np.array([[[0.5, 0.0], [1.0, 0.0]]])
@@ -135,9 +150,9 @@ def test_points_exactly_at_the_reach_bounds_are_classified_safely():
     w = np.ones(4)
     counts = np.ones(4, dtype=np.int64)
     for ties in (False, True):
-        want = select_np(cand, base, pts, w, 1, counts, sr, ties)
-        assert _select_nb(cand, base, pts, w, 1, counts, sr, ties, True) == want
-    s = scores_np(cand, pts, w, 1, counts, sr)
+        want = select_np(cand, base, pts, w, strided_first(4, 1), counts, sr, ties)
+        assert _select_nb(cand, base, pts, w, strided_first(4, 1), counts, sr, ties, True) == want
+    s = scores_np(cand, pts, w, strided_first(4, 1), counts, sr)
     # (9, 12) is exactly SR from (3, 4); (3, 4) exactly SR from (-3, -4)
     assert s.tolist() == [3.0, 2.0]
 
@@ -152,5 +167,29 @@ def test_larger_problem_with_many_candidates(unit):
         pts = rng.uniform(0, 150, (m * stride, 2))
         counts = rng.integers(1, stride + 1, m).astype(np.int64)
         w = np.ones(m * stride) if unit else rng.dirichlet(np.ones(stride), m).ravel()
-        got = _select_nb(cand, base, pts, w, stride, counts, 15.0, True, unit)
-        assert got == select_np(cand, base, pts, w, stride, counts, 15.0, True)
+        first = strided_first(m, stride)
+        got = _select_nb(cand, base, pts, w, first, counts, 15.0, True, unit)
+        assert got == select_np(cand, base, pts, w, first, counts, 15.0, True)
+
+
+@pytest.mark.parametrize("unit", [True, False])
+def test_many_unsure_points_are_ordered_by_the_merge_sort_path(unit):
+    """Hundreds of points near the sensor rings: more than SMALL_SORT unsure points."""
+    from ctograph._kernels.score import SMALL_SORT
+
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        n, m, c, sr = 6, 600, 60, 10.0
+        base = rng.uniform(20, 80, (n, 2))
+        cand = base[None] + rng.uniform(-3, 3, (c, n, 2))
+        # points on rings of radius SR +- 3 around the observers: all unsure
+        k = rng.integers(0, n, m)
+        angle = rng.uniform(0, 2 * np.pi, m)
+        radius = sr + rng.uniform(-3, 3, m)
+        pts = base[k] + radius[:, None] * np.c_[np.cos(angle), np.sin(angle)]
+        counts = np.ones(m, dtype=np.int64)
+        w = np.ones(m) if unit else rng.choice([0.25, 0.5, 1 / 3, 0.1], m)
+        first = strided_first(m, 1)
+        got = _select_nb(cand, base, pts, w, first, counts, sr, True, unit)
+        assert got == select_np(cand, base, pts, w, first, counts, sr, True)
+    assert m > 10 * SMALL_SORT

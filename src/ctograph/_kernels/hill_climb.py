@@ -24,7 +24,7 @@ Random draws: coordinate d of observer k in candidate i is perturbed by
 import numpy as np
 
 from ctograph._kernels import jit
-from ctograph._kernels.prediction import predict_nb
+from ctograph._kernels.prediction import predict_packed_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.score import select_nb, select_workspace
 
@@ -34,7 +34,12 @@ HCHP = 2
 
 
 def n_points(variant, n_targets, horizon, max_paths):
-    """Rows of the target point array the planner scores against (M, or M * max_paths)."""
+    """Rows reserved for the target points the planner scores against (M, or M * max_paths).
+
+    ``hchp`` stores its predicted points without padding, so only the rows of
+    the points that exist are written (the rest of the reservation is never
+    touched, so never made resident).
+    """
     if variant == HCHP and horizon > 0:
         return n_targets * max_paths
     return n_targets
@@ -45,7 +50,7 @@ def workspace(variant, n_observers, n_targets, n_candidates, horizon, max_paths)
     rows = n_points(variant, n_targets, horizon, max_paths)
     sel_f, sel_i = select_workspace(n_observers, n_targets, rows)
     n_float = 2 * n_candidates * n_observers + 3 * rows + sel_f
-    n_int = n_targets + sel_i
+    n_int = 2 * n_targets + sel_i  # counts, first rows, scoring scratch
     return n_float, n_int
 
 
@@ -110,15 +115,17 @@ def plan_hill_climb_nb(params, call, key, observers, destinations, targets, tpre
     perturb_nb(base, n_cand, delta, single, key, call, width, height, cand)
 
     counts = work_i[0:n_tgt]
+    first = work_i[n_tgt : 2 * n_tgt]
     distance = target_speed * horizon
     if variant == HCHP and horizon > 0.0:
-        rows = n_tgt * max_paths
-        pts = work_f[end : end + 2 * rows].reshape((rows, 2))
-        weights = work_f[end + 2 * rows : end + 3 * rows]
+        reserved = n_tgt * max_paths
+        pts = work_f[end : end + 2 * reserved].reshape((reserved, 2))
+        weights = work_f[end + 2 * reserved : end + 3 * reserved]
         if distance > 0.0:
-            predict_nb(xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance,
-                       u_turns, max_paths, pts, weights, counts)  # fmt: skip
-            stride = max_paths
+            rows = predict_packed_nb(
+                xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance, u_turns,
+                max_paths, pts, weights, first, counts,
+            )  # fmt: skip
             unit = False
         else:  # targets do not move: the prediction is where they are
             for j in range(n_tgt):
@@ -126,20 +133,22 @@ def plan_hill_climb_nb(params, call, key, observers, destinations, targets, tpre
                 pts[j, 1] = targets[j, 1]
                 weights[j] = 1.0
                 counts[j] = 1
-            stride = 1
+                first[j] = j
+            rows = n_tgt
             unit = True
     else:
+        reserved = n_tgt
         rows = n_tgt
         pts = targets
-        weights = work_f[end + 2 * rows : end + 3 * rows]
+        weights = work_f[end + 2 * reserved : end + 3 * reserved]
         for j in range(n_tgt):
             weights[j] = 1.0
             counts[j] = 1
-        stride = 1
+            first[j] = j
         unit = True
     choice, _, _ = select_nb(
-        cand, base, pts, weights, stride, counts, sensor_range, variant != HC, unit,
-        work_f[end + 3 * rows :], work_i[n_tgt:],
+        cand, base, pts[:rows], weights[:rows], first, counts, sensor_range, variant != HC, unit,
+        work_f[end + 3 * reserved :], work_i[2 * n_tgt :],
     )  # fmt: skip
     if choice >= 0:
         for k in range(n_obs):

@@ -471,3 +471,105 @@ def predict_nb(
         out_mass,
         out_exact,
     )
+
+
+#: Targets predicted at a time by :func:`predict_packed_nb` (bounds its scratch).
+PACK_BLOCK = 256
+
+
+@jit
+def predict_packed_nb(
+    xy,
+    indptr,
+    indices,
+    lengths,
+    prev,
+    nxt,
+    offset,
+    length,
+    distance,
+    u_turns,
+    max_paths,
+    out_xy,
+    out_prob,
+    out_first,
+    out_count,
+):
+    """:func:`predict_nb` with the targets' points stored one after another, no padding.
+
+    The targets are predicted ``PACK_BLOCK`` at a time into padded scratch of
+    ``PACK_BLOCK * max_paths`` rows, and each one's points are copied to the
+    next free rows of the output. Target j's points are therefore the rows
+    ``out_first[j]`` to ``out_first[j] + out_count[j]``, identical to
+    :func:`predict_nb`'s rows ``j * max_paths`` onwards; the output is written
+    (so made resident) only as far as the points that exist, and the scratch
+    does not grow with M.
+
+    Parameters
+    ----------
+    xy, indptr, indices, lengths, prev, nxt, offset, length, distance, u_turns, max_paths
+        As in :func:`predict_states_nb`.
+    out_xy : ndarray of shape (R, 2), float64, R >= sum of the counts (M * max_paths always is)
+        Predicted points, field units; the first ``sum(out_count)`` rows written.
+    out_prob : ndarray of shape (R,), float64
+        Their probabilities, summing to 1 per target.
+    out_first : ndarray of shape (M,), int64
+        First row of each target's points; written.
+    out_count : ndarray of shape (M,), int64
+        Number of points of each target, in [1, max_paths]; written.
+
+    Returns
+    -------
+    int
+        Rows written, ``sum(out_count)``.
+    """
+    n = prev.shape[0]
+    block = min(PACK_BLOCK, n)
+    rows = block * max_paths
+    max_frontier = default_frontier(max_paths)
+    expansions = default_expansions(max_frontier)
+    b_xy = np.empty((rows, 2), dtype=np.float64)
+    b_prob = np.empty(rows, dtype=np.float64)
+    b_count = np.empty(block, dtype=np.int64)
+    b_prev = np.empty(rows, dtype=np.int64)
+    b_next = np.empty(rows, dtype=np.int64)
+    b_offset = np.empty(rows, dtype=np.float64)
+    b_mass = np.empty(block, dtype=np.float64)
+    b_exact = np.empty(block, dtype=np.bool_)
+    cursor = 0
+    for lo in range(0, n, block):
+        hi = min(lo + block, n)
+        predict_states_nb(
+            xy,
+            indptr,
+            indices,
+            lengths,
+            prev[lo:hi],
+            nxt[lo:hi],
+            offset[lo:hi],
+            length[lo:hi],
+            distance,
+            u_turns,
+            max_paths,
+            max_frontier,
+            expansions,
+            b_xy,
+            b_prob,
+            b_count,
+            b_prev,
+            b_next,
+            b_offset,
+            b_mass,
+            b_exact,
+        )
+        for j in range(hi - lo):
+            c = b_count[j]
+            out_first[lo + j] = cursor
+            out_count[lo + j] = c
+            src = j * max_paths
+            for q in range(c):
+                out_xy[cursor + q, 0] = b_xy[src + q, 0]
+                out_xy[cursor + q, 1] = b_xy[src + q, 1]
+                out_prob[cursor + q] = b_prob[src + q]
+            cursor += c
+    return cursor

@@ -34,6 +34,13 @@ climbing rule (``hc``/``hch``). It is fast because of two exact bounds:
 
 Neither bound changes a result; :func:`select_np` computes every score in full
 and must agree exactly (``tests/test_score.py``).
+
+Memory and time: the unsure points are packed once per call, likeliest-lost
+first, into contiguous coordinates with int32 lists of their reaching
+observers, so a candidate costs O(unsure points) and the scratch is a few words
+per point plus one int32 per (unsure point, reaching observer) pair, not
+O(points x N). Groups are given by their first rows, so a caller can store
+them padded to a stride or packed (``hchp``'s predictions are packed).
 """
 
 import math
@@ -50,10 +57,16 @@ UNSURE = 2
 MARGIN = 1e-8
 #: Relative tolerance of the early exit for non-integer scores.
 TOLERANCE = 1e-9
+#: Up to this many unsure points are ordered by insertion sort, more by a merge sort.
+SMALL_SORT = 32
 
 
 def select_workspace(n_observers, n_groups, n_points):
     """Scratch sizes ``(n_float, n_int)`` that :func:`select_nb` needs.
+
+    O(N + M + P): the per-point scratch is a few words, whatever N is. The
+    lists of reaching observers, one int32 per (unsure point, reaching
+    observer) pair, are sized per call and allocated by the kernel.
 
     Parameters
     ----------
@@ -62,15 +75,28 @@ def select_workspace(n_observers, n_groups, n_points):
     n_groups : int
         M, number of targets (groups of points).
     n_points : int
-        Rows of the point array (``n_groups * stride``).
+        Rows of the point array (at least the last group's end).
     """
-    n_float = 4 * n_observers + n_points  # reach, radii, sorting scratch; sort keys
-    n_int = n_points * (n_observers + 4)  # status, reach counts, reach lists, order, hits
+    # reach, radii, sorting scratch; per target fixed sums; per unsure point key, x, y
+    n_float = 4 * n_observers + n_groups + 3 * n_points
+    # per row coverage; per unsure point row and list offset (+1)
+    n_int = 3 * n_points + 1
     return n_float, n_int
 
 
+def strided_first(n_groups, stride):
+    """First rows ``j * stride`` of ``n_groups`` groups padded to a fixed stride, int64."""
+    return np.arange(n_groups, dtype=np.int64) * np.int64(stride)
+
+
+def packed_first(counts):
+    """First rows of groups of ``counts`` points stored one after another, int64."""
+    counts = np.asarray(counts, dtype=np.int64)
+    return np.cumsum(counts) - counts
+
+
 @jit
-def score_nb(config, points, weights, stride, counts, sensor_range):
+def score_nb(config, points, weights, first, counts, sensor_range):
     """Score of one configuration: sum of the weights of covered points.
 
     Parameters
@@ -78,11 +104,13 @@ def score_nb(config, points, weights, stride, counts, sensor_range):
     config : ndarray of shape (N, 2), float64
         Observer points, field units.
     points : ndarray of shape (P, 2), float64
-        Target points; group j is rows ``j * stride`` to ``j * stride + counts[j]``.
+        Target points; group j is rows ``first[j]`` to ``first[j] + counts[j]``.
     weights : ndarray of shape (P,), float64
         Weight of each point (1 for a plain count, a probability for ``hchp``).
-    stride : int
-        Row distance between the first points of consecutive groups, >= max(counts).
+    first : ndarray of shape (M,), int64
+        First row of each group. Groups do not overlap; rows outside every
+        group are ignored (``strided_first`` gives the padded layout of a
+        fixed stride, ``packed_first`` the layout without gaps).
     counts : ndarray of shape (M,), int64
         Number of points of each group.
     sensor_range : float
@@ -97,7 +125,7 @@ def score_nb(config, points, weights, stride, counts, sensor_range):
     total = 0.0
     for j in range(counts.shape[0]):
         e = 0.0
-        start = j * stride
+        start = first[j]
         for p in range(start, start + counts[j]):
             px = points[p, 0]
             py = points[p, 1]
@@ -141,12 +169,17 @@ def spread_nb(config):
 
 
 @jit
-def _classify(candidates, base, points, stride, counts, sensor_range, work_f, work_i):
-    """Reach bounds and the sure/never/unsure class of every point, into the work buffers.
+def _classify(candidates, base, points, weights, first, counts, sensor_range, work_f, work_i):
+    """Reach bounds, the class of every point, and the base's score, in one pass.
 
-    ``work_f[0:4N]`` receives reach, the squared inner and outer radii per
-    observer and sorting scratch; ``work_i`` receives each point's status, its
-    number of reaching observers, and their indices nearest first (N slots per point).
+    Writes ``work_f``: reach, the squared inner and outer radii per observer,
+    each target's fixed sum (the weight of its sure points, or -1.0 if it has
+    an unsure point) and each unsure point's sort key; ``work_i``: each row's
+    coverage (1 sure, 0 never or unsure) and the rows of the unsure points, in
+    row order. Returns ``(n_unsure, n_pairs, total, s0)``: how many points are
+    unsure, how many (unsure point, reaching observer) pairs there are, the
+    summed weight of the points not *never* covered (the most any candidate
+    can score), and the base's score, summed as :func:`score_nb` sums it.
     """
     n_cand = candidates.shape[0]
     n_obs = base.shape[0]
@@ -155,10 +188,10 @@ def _classify(candidates, base, points, stride, counts, sensor_range, work_f, wo
     reach = work_f[0:n_obs]
     lo = work_f[n_obs : 2 * n_obs]
     hi = work_f[2 * n_obs : 3 * n_obs]
-    d2 = work_f[3 * n_obs : 4 * n_obs]
-    status = work_i[0:n_rows]
-    n_reach = work_i[n_rows : 2 * n_rows]
-    near = work_i[2 * n_rows : 2 * n_rows + n_rows * n_obs]
+    fixed = work_f[4 * n_obs : 4 * n_obs + n_groups]
+    key = work_f[4 * n_obs + n_groups : 4 * n_obs + n_groups + n_rows]
+    cover = work_i[0:n_rows]
+    unsure_row = work_i[n_rows : 2 * n_rows]
     # how far each observer is from its base point in any candidate
     scale = sensor_range
     for k in range(n_obs):
@@ -181,14 +214,23 @@ def _classify(candidates, base, points, stride, counts, sensor_range, work_f, wo
         lo[k] = inner * inner if inner > 0.0 else -1.0
         outer = sensor_range + reach[k] + eps
         hi[k] = outer * outer
+    r2 = sensor_range * sensor_range
+    n_unsure = 0
+    n_pairs = 0
+    total = 0.0
+    s0 = 0.0
     for j in range(n_groups):
-        start = j * stride
+        start = first[j]
+        e_base = 0.0
+        e_sure = 0.0
+        open_group = False
         for p in range(start, start + counts[j]):
             px = points[p, 0]
             py = points[p, 1]
             sure = False
+            seen = False  # covered by the base
             m = 0
-            row = p * n_obs
+            nearest = math.inf
             for k in range(n_obs):
                 dx = base[k, 0] - px
                 dy = base[k, 1] - py
@@ -197,91 +239,111 @@ def _classify(candidates, base, points, stride, counts, sensor_range, work_f, wo
                     sure = True
                     break
                 if dd <= hi[k]:
-                    # insert k into the nearest-first list of p
-                    q = m
-                    while q > 0 and d2[q - 1] > dd:
-                        d2[q] = d2[q - 1]
-                        near[row + q] = near[row + q - 1]
-                        q -= 1
-                    d2[q] = dd
-                    near[row + q] = k
                     m += 1
+                    if dd < nearest:
+                        nearest = dd
+                    if dd <= r2:
+                        seen = True
+            w = weights[p]
             if sure:
-                status[p] = SURE
-            elif m == 0:
-                status[p] = NEVER
+                cover[p] = 1
+                e_sure += w
+                total += w
+                seen = True
             else:
-                status[p] = UNSURE
-            n_reach[p] = m
+                cover[p] = 0
+                if m > 0:
+                    unsure_row[n_unsure] = p
+                    key[n_unsure] = w * nearest
+                    n_unsure += 1
+                    n_pairs += m
+                    total += w
+                    open_group = True
+            if seen:
+                e_base += w
+        s0 += e_base
+        fixed[j] = -1.0 if open_group else e_sure
+    return n_unsure, n_pairs, total, s0
 
 
 @jit
-def _total_mass(points, weights, stride, counts, work_i):
-    """The most any candidate can score: the summed weight of the points not *never* covered."""
+def _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i):
+    """Order the unsure points likeliest-lost first and pack them for the candidate loop.
+
+    The key is ``w_p * d_p``, with ``d_p`` the squared distance from point p to
+    its nearest reaching observer in the base: far and heavy points first,
+    equal keys in row order (a stable sort). Writes their coordinates
+    contiguously into ``work_f`` and the offsets of their observer lists into
+    ``work_i``; returns the lists (int32, nearest observer first), the one
+    array this kernel allocates, sized to the pairs that exist.
+    """
+    n_obs = base.shape[0]
     n_rows = points.shape[0]
-    status = work_i[0:n_rows]
-    total = 0.0
-    for j in range(counts.shape[0]):
-        start = j * stride
-        for p in range(start, start + counts[j]):
-            if status[p] != NEVER:
-                total += weights[p]
-    return total
+    hi = work_f[2 * n_obs : 3 * n_obs]
+    d2 = work_f[3 * n_obs : 4 * n_obs]
+    at = 4 * n_obs + n_groups
+    key = work_f[at : at + n_rows]
+    ux = work_f[at + n_rows : at + 2 * n_rows]
+    uy = work_f[at + 2 * n_rows : at + 3 * n_rows]
+    unsure_row = work_i[n_rows : 2 * n_rows]
+    offset = work_i[2 * n_rows : 3 * n_rows + 1]
+    if n_unsure <= SMALL_SORT:
+        for a in range(1, n_unsure):  # insertion sort, largest key first, stable
+            d = key[a]
+            p = unsure_row[a]
+            q = a
+            while q > 0 and key[q - 1] < d:
+                key[q] = key[q - 1]
+                unsure_row[q] = unsure_row[q - 1]
+                q -= 1
+            key[q] = d
+            unsure_row[q] = p
+    else:
+        perm = np.argsort(-key[:n_unsure], kind="mergesort")
+        unsure_row[:n_unsure] = unsure_row[:n_unsure][perm]
+    near = np.empty(n_pairs, dtype=np.int32)
+    q0 = 0
+    for a in range(n_unsure):
+        p = unsure_row[a]
+        px = points[p, 0]
+        py = points[p, 1]
+        ux[a] = px
+        uy[a] = py
+        offset[a] = q0
+        m = 0
+        for k in range(n_obs):  # the test of _classify, for a point known not to be sure
+            dx = base[k, 0] - px
+            dy = base[k, 1] - py
+            dd = dx * dx + dy * dy
+            if dd <= hi[k]:
+                q = m  # insert k into the nearest-first list of this point
+                while q > 0 and d2[q - 1] > dd:
+                    d2[q] = d2[q - 1]
+                    near[q0 + q] = near[q0 + q - 1]
+                    q -= 1
+                d2[q] = dd
+                near[q0 + q] = k
+                m += 1
+        q0 += m
+    offset[n_unsure] = q0
+    return near
 
 
 @jit
-def _covered_by(candidate, points, p, near, row, n_near, r2):
-    """Whether point p is within SR of one of its reaching observers in ``candidate``."""
-    px = points[p, 0]
-    py = points[p, 1]
-    for q in range(row, row + n_near):
+def _covered(candidate, x, y, near, begin, end, r2):
+    """Whether (x, y) is within SR of one of the observers ``near[begin:end]`` of ``candidate``."""
+    for q in range(begin, end):
         k = near[q]
-        dx = candidate[k, 0] - px
-        dy = candidate[k, 1] - py
+        dx = candidate[k, 0] - x
+        dy = candidate[k, 1] - y
         if dx * dx + dy * dy <= r2:
             return True
     return False
 
 
 @jit
-def _order_unsure(base, points, weights, stride, counts, work_f, work_i):
-    """List the unsure points, likeliest to be lost first; returns how many there are.
-
-    The key is ``w_p * d_p``, with ``d_p`` the squared distance from point p to
-    its nearest reaching observer in the base: far and heavy points first.
-    The list is written into the ``order`` part of ``work_i``.
-    """
-    n_obs = base.shape[0]
-    n_groups = counts.shape[0]
-    n_rows = points.shape[0]
-    status = work_i[0:n_rows]
-    near = work_i[2 * n_rows : 2 * n_rows + n_rows * n_obs]
-    order = work_i[2 * n_rows + n_rows * n_obs : 3 * n_rows + n_rows * n_obs]
-    key = work_f[4 * n_obs : 4 * n_obs + n_rows]
-    n_unsure = 0
-    for j in range(n_groups):
-        start = j * stride
-        for p in range(start, start + counts[j]):
-            if status[p] != UNSURE:
-                continue
-            k = near[p * n_obs]
-            dx = base[k, 0] - points[p, 0]
-            dy = base[k, 1] - points[p, 1]
-            d = weights[p] * (dx * dx + dy * dy)
-            q = n_unsure  # insertion sort, largest key first
-            while q > 0 and key[q - 1] < d:
-                key[q] = key[q - 1]
-                order[q] = order[q - 1]
-                q -= 1
-            key[q] = d
-            order[q] = p
-            n_unsure += 1
-    return n_unsure
-
-
-@jit
-def _scan_unit(candidates, base, points, weights, stride, counts, r2, ties, s0, spread0, total,
-               work_f, work_i):  # fmt: skip
+def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, spread0, total, work_f,
+               work_i):  # fmt: skip
     """Candidate loop when every weight is 1: scores are counts, exact in any order.
 
     The unsure points are visited likeliest-lost first, and a candidate stops
@@ -289,12 +351,11 @@ def _scan_unit(candidates, base, points, weights, stride, counts, r2, ties, s0, 
     matter, equal) the best so far. Returns (choice, best, tie_choice).
     """
     n_cand = candidates.shape[0]
-    n_obs = base.shape[0]
-    n_rows = points.shape[0]
-    n_reach = work_i[n_rows : 2 * n_rows]
-    near = work_i[2 * n_rows : 2 * n_rows + n_rows * n_obs]
-    order = work_i[2 * n_rows + n_rows * n_obs : 3 * n_rows + n_rows * n_obs]
-    n_unsure = _order_unsure(base, points, weights, stride, counts, work_f, work_i)
+    n_obs = candidates.shape[1]
+    at = 4 * n_obs + n_groups
+    ux = work_f[at + n_rows : at + 2 * n_rows]
+    uy = work_f[at + 2 * n_rows : at + 3 * n_rows]
+    offset = work_i[2 * n_rows : 3 * n_rows + 1]
     best = s0
     choice = -1
     improved = False
@@ -309,8 +370,7 @@ def _scan_unit(candidates, base, points, weights, stride, counts, r2, ties, s0, 
         lost = 0.0
         pruned = False
         for a in range(n_unsure):
-            p = order[a]
-            if not _covered_by(cand, points, p, near, p * n_obs, n_reach[p], r2):
+            if not _covered(cand, ux[a], uy[a], near, offset[a], offset[a + 1], r2):
                 lost += 1.0
                 if total - lost < floor:
                     pruned = True
@@ -331,26 +391,28 @@ def _scan_unit(candidates, base, points, weights, stride, counts, r2, ties, s0, 
 
 
 @jit
-def _scan_weighted(candidates, base, points, weights, stride, counts, r2, ties, s0, spread0, total,
-                   work_f, work_i):  # fmt: skip
+def _scan_weighted(candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, s0,
+                   spread0, total, work_f, work_i):  # fmt: skip
     """Candidate loop for general weights.
 
     A first pass over the unsure points, likeliest-lost first, adds up the
     weight a candidate loses and stops it once ``mass - lost`` falls short of
     the best by more than the rounding tolerance. A candidate that survives is
     then scored exactly, in the fixed (target, point) order, from the coverage
-    the first pass recorded. Returns (choice, best, tie_choice).
+    the first pass recorded; a target without unsure points adds its fixed
+    sum, so that costs O(M + points of the targets with unsure points).
+    Returns (choice, best, tie_choice).
     """
     n_cand = candidates.shape[0]
-    n_obs = base.shape[0]
+    n_obs = candidates.shape[1]
     n_groups = counts.shape[0]
-    n_rows = points.shape[0]
-    status = work_i[0:n_rows]
-    n_reach = work_i[n_rows : 2 * n_rows]
-    near = work_i[2 * n_rows : 2 * n_rows + n_rows * n_obs]
-    order = work_i[2 * n_rows + n_rows * n_obs : 3 * n_rows + n_rows * n_obs]
-    hit = work_i[3 * n_rows + n_rows * n_obs : 4 * n_rows + n_rows * n_obs]
-    n_unsure = _order_unsure(base, points, weights, stride, counts, work_f, work_i)
+    fixed = work_f[4 * n_obs : 4 * n_obs + n_groups]
+    at = 4 * n_obs + n_groups
+    ux = work_f[at + n_rows : at + 2 * n_rows]
+    uy = work_f[at + 2 * n_rows : at + 3 * n_rows]
+    cover = work_i[0:n_rows]
+    unsure_row = work_i[n_rows : 2 * n_rows]
+    offset = work_i[2 * n_rows : 3 * n_rows + 1]
     tol = TOLERANCE * (1.0 + total)
     best = s0
     choice = -1
@@ -366,12 +428,11 @@ def _scan_weighted(candidates, base, points, weights, stride, counts, r2, ties, 
         lost = 0.0
         pruned = False
         for a in range(n_unsure):
-            p = order[a]
-            if _covered_by(cand, points, p, near, p * n_obs, n_reach[p], r2):
-                hit[p] = 1
+            if _covered(cand, ux[a], uy[a], near, offset[a], offset[a + 1], r2):
+                cover[unsure_row[a]] = 1
             else:
-                hit[p] = 0
-                lost += weights[p]
+                cover[unsure_row[a]] = 0
+                lost += weights[unsure_row[a]]
                 if total - lost < floor:
                     pruned = True
                     break
@@ -379,12 +440,13 @@ def _scan_weighted(candidates, base, points, weights, stride, counts, r2, ties, 
             continue
         acc = 0.0
         for j in range(n_groups):
-            e = 0.0
-            start = j * stride
-            for p in range(start, start + counts[j]):
-                st = status[p]
-                if st == SURE or (st == UNSURE and hit[p] == 1):
-                    e += weights[p]
+            e = fixed[j]
+            if e < 0.0:
+                e = 0.0
+                start = first[j]
+                for p in range(start, start + counts[j]):
+                    if cover[p] == 1:
+                        e += weights[p]
             acc += e
         if acc > best:
             best = acc
@@ -399,7 +461,7 @@ def _scan_weighted(candidates, base, points, weights, stride, counts, r2, ties, 
 
 
 @jit
-def select_nb(candidates, base, points, weights, stride, counts, sensor_range, ties, unit,
+def select_nb(candidates, base, points, weights, first, counts, sensor_range, ties, unit,
               work_f, work_i):  # fmt: skip
     """Score all candidates in one pass and pick one by the hill climbing rule.
 
@@ -415,7 +477,7 @@ def select_nb(candidates, base, points, weights, stride, counts, sensor_range, t
         Candidate configurations, field units.
     base : ndarray of shape (N, 2), float64
         The configuration they were perturbed from (O, or the destinations), field units.
-    points, weights, stride, counts, sensor_range
+    points, weights, first, counts, sensor_range
         Target points and weights, as in :func:`score_nb`.
     ties : bool
         Whether ties are broken by spread (``hch``, ``hchp``) or never adopted (``hc``).
@@ -438,26 +500,31 @@ def select_nb(candidates, base, points, weights, stride, counts, sensor_range, t
 
     Notes
     -----
-    O(P N) to classify the points, then per candidate at most one distance
-    test per (unsure point, reaching observer) pair, usually far fewer.
-    Assumes valid input and allocates nothing.
+    O(P N) to classify the points, O(U log U) to order the U unsure ones,
+    then per candidate at most one distance test per (unsure point, reaching
+    observer) pair, usually far fewer. Memory: the O(N + M + P) scratch, and
+    one int32 per (unsure point, reaching observer) pair, allocated per call.
+    Assumes valid input.
     """
     r2 = sensor_range * sensor_range
-    _classify(candidates, base, points, stride, counts, sensor_range, work_f, work_i)
-    total = _total_mass(points, weights, stride, counts, work_i)
-    s0 = score_nb(base, points, weights, stride, counts, sensor_range)
+    n_groups = counts.shape[0]
+    n_rows = points.shape[0]
+    n_unsure, n_pairs, total, s0 = _classify(
+        candidates, base, points, weights, first, counts, sensor_range, work_f, work_i
+    )
     spread0 = spread_nb(base) if ties else 0.0
     if candidates.shape[0] == 0:
         return -1, s0, s0
+    near = _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i)
     if unit:
         choice, best, tie_choice = _scan_unit(
-            candidates, base, points, weights, stride, counts, r2, ties, s0, spread0, total,
+            candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, spread0, total,
             work_f, work_i,
         )  # fmt: skip
     else:
         choice, best, tie_choice = _scan_weighted(
-            candidates, base, points, weights, stride, counts, r2, ties, s0, spread0, total,
-            work_f, work_i,
+            candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, s0, spread0,
+            total, work_f, work_i,
         )  # fmt: skip
     if choice >= 0:
         return choice, s0, best
@@ -470,14 +537,14 @@ def select_nb(candidates, base, points, weights, stride, counts, sensor_range, t
 # NumPy reference: every score in full, vectorised; the specification in code.
 
 
-def scores_np(configs, points, weights, stride, counts, sensor_range):
+def scores_np(configs, points, weights, first, counts, sensor_range):
     """Scores of many configurations, NumPy reference of :func:`score_nb`.
 
     Parameters
     ----------
     configs : ndarray of shape (C, N, 2), float64
         Configurations, field units.
-    points, weights, stride, counts, sensor_range
+    points, weights, first, counts, sensor_range
         As in :func:`score_nb`; rows of ``points`` outside every group are ignored.
 
     Returns
@@ -486,17 +553,19 @@ def scores_np(configs, points, weights, stride, counts, sensor_range):
         Summed in the kernel's order (``cumsum`` is a sequential sum).
     """
     configs = np.asarray(configs, dtype=np.float64)
-    n_groups = counts.shape[0]
-    slot = np.arange(stride)
-    rows = np.arange(n_groups)[:, None] * stride + slot[None, :]  # (M, stride)
+    first = np.asarray(first, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
+    width = max(int(counts.max(initial=0)), 1)
+    slot = np.arange(width)
+    rows = first[:, None] + slot[None, :]  # (M, width)
     valid = slot[None, :] < counts[:, None]
     rows = np.where(valid, rows, 0)
-    px = points[rows, 0]  # (M, stride)
+    px = points[rows, 0]  # (M, width)
     py = points[rows, 1]
-    dx = configs[:, :, 0][:, :, None, None] - px[None, None]  # (C, N, M, stride)
+    dx = configs[:, :, 0][:, :, None, None] - px[None, None]  # (C, N, M, width)
     dy = configs[:, :, 1][:, :, None, None] - py[None, None]
     covered = (dx * dx + dy * dy <= sensor_range * sensor_range).any(axis=1) & valid
-    w = np.where(covered, weights[rows][None], 0.0)  # (C, M, stride)
+    w = np.where(covered, weights[rows][None], 0.0)  # (C, M, width)
     per_target = np.cumsum(w, axis=2)[:, :, -1]
     return np.cumsum(per_target, axis=1)[:, -1]
 
@@ -523,7 +592,7 @@ def spreads_np(configs):
     return np.cumsum(np.sqrt(dx * dx + dy * dy), axis=1)[:, -1]
 
 
-def select_np(candidates, base, points, weights, stride, counts, sensor_range, ties, unit=False):
+def select_np(candidates, base, points, weights, first, counts, sensor_range, ties, unit=False):
     """NumPy reference of :func:`select_nb`: same arguments (no scratch), same result.
 
     ``unit`` is accepted for symmetry and ignored: it only speeds up the kernel.
@@ -534,10 +603,10 @@ def select_np(candidates, base, points, weights, stride, counts, sensor_range, t
         Chosen candidate, or -1.
     base_score, choice_score : float
     """
-    s0 = scores_np(base[None], points, weights, stride, counts, sensor_range)[0]
+    s0 = scores_np(base[None], points, weights, first, counts, sensor_range)[0]
     if candidates.shape[0] == 0:
         return -1, s0, s0
-    s = scores_np(candidates, points, weights, stride, counts, sensor_range)
+    s = scores_np(candidates, points, weights, first, counts, sensor_range)
     best = int(np.argmax(s))  # the first among equals
     if s[best] > s0:
         return best, s0, float(s[best])

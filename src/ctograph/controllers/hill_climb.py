@@ -42,7 +42,7 @@ import numpy as np
 from ctograph._kernels import dispatch
 from ctograph._kernels import hill_climb as kernels
 from ctograph._kernels.random import uniform_np
-from ctograph._kernels.score import select_np
+from ctograph._kernels.score import select_np, strided_first
 from ctograph.constraints import Interval, Options
 from ctograph.controllers.base import Param, register
 from ctograph.controllers.compiled import CompiledController
@@ -219,10 +219,11 @@ def plan_hill_climb_np(
         counts = np.empty(m, dtype=np.int64)
         predict_np(xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance,
                    u_turns, max_paths, points, weights, counts)  # fmt: skip
-        stride = max_paths
+        first = strided_first(m, max_paths)
     else:
-        points, weights, counts, stride = targets, np.ones(m), np.ones(m, dtype=np.int64), 1
+        points, weights, counts = targets, np.ones(m), np.ones(m, dtype=np.int64)
+        first = strided_first(m, 1)
     choice, _, _ = select_np(
-        candidates, base, points, weights, stride, counts, sensor_range, variant != kernels.HC
+        candidates, base, points, weights, first, counts, sensor_range, variant != kernels.HC
     )
     out[:] = candidates[choice] if choice >= 0 else destinations
