@@ -151,3 +151,43 @@ def test_a_store_stays_readable_when_keys_are_computed_differently(tmp_path):
     assert list(again.run_key) == old_keys
     cols = [c for c in full.columns if c != "run_key"]
     pd.testing.assert_frame_equal(again[cols], full[cols])
+
+
+def test_arrow_array_is_pa_array_without_pandas():
+    """Parts are built from buffers (``pa.array`` would import pandas): the same arrays."""
+    import pyarrow as pa
+
+    from ctograph.experiments.store import arrow_array
+
+    cases = [
+        (["a", "é", "", "delaunay"], pa.string()),
+        ([True, False, True] * 7, pa.bool_()),
+        ([], pa.bool_()),
+        ([0, -2, 2**62], pa.int64()),
+        ([1.5, float("nan"), -0.0, 1e300], pa.float64()),
+        (np.array([3, 1, 2], dtype=np.int64), pa.int64()),
+        (np.array([True, False]), pa.bool_()),
+        # not exactly of the type: left to pa.array (nulls, ints in a float column, ...)
+        (["a", None], pa.string()),
+        ([1, 2.5], pa.float64()),
+        (np.array([1, 2], dtype=np.int32), pa.int64()),
+    ]
+    for values, type_ in cases:
+        got = arrow_array(values, type_)
+        got.validate(full=True)
+        want = pa.array(values, type=type_)
+        assert got.type == type_ and len(got) == len(want) and got.null_count == want.null_count
+        if type_ == pa.float64():
+            a, b = got.to_numpy(zero_copy_only=False), want.to_numpy(zero_copy_only=False)
+            assert np.array_equal(a.view(np.int64), b.view(np.int64))  # bit for bit
+        else:
+            assert got.equals(want)
+
+
+def test_a_part_reads_back_the_values_written(tmp_path):
+    s = small(seeds=2)
+    run_sweep(s, tmp_path, jobs=1)
+    df = load(tmp_path)
+    assert df.dtypes["seed"] == np.int64 and df.dtypes["u_turns"] == np.bool_
+    assert df.run_key.tolist() == [t.key for t in s.tasks]
+    assert df.params.tolist() == ["{}"] * len(df) and df.rho.between(0, 1).all()

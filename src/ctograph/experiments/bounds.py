@@ -147,6 +147,16 @@ def _input_digest(scenario, positions, starts) -> str:
 _WARM = False
 
 
+def warm_bounds(items: list[tuple[str, object, int]]) -> None:
+    """Load the compiled kernels once per process (before forking workers, or a first world)."""
+    global _WARM
+    if not _WARM and items:
+        # Outside every world's wall time; forked workers inherit them.
+        _, scenario, seed = items[0]
+        world_bound(scenario.replace(n_steps=1), seed)
+        _WARM = True
+
+
 def bound_chunk(items: Sequence[tuple[str, object, int]]) -> dict[str, list]:
     """rho* of a chunk of worlds; the joblib task.
 
@@ -170,12 +180,7 @@ def bound_chunk(items: Sequence[tuple[str, object, int]]) -> dict[str, list]:
     from ctograph.experiments.runner import _limit_threads
 
     _limit_threads()
-    global _WARM
-    if not _WARM and items:
-        # Load the compiled kernels once per process, outside every world's wall time.
-        _, scenario, seed = items[0]
-        world_bound(scenario.replace(n_steps=1), seed)
-        _WARM = True
+    warm_bounds(items)
     out: dict[str, list] = {"cell_key": [], "seed": [], **{c: [] for c in BOUND_COLUMNS}}
     done: dict[str, tuple[float, float]] = {}
     for key, scenario, seed in items:
@@ -216,15 +221,15 @@ def _parts(folder: Path) -> list[Path]:
 
 def _scan(folder: Path) -> tuple[set[tuple[str, int]], list[Path]]:
     """(cell_key, seed) pairs in the complete parts of ``folder``, and unreadable parts."""
-    import pyarrow.parquet as pq
-
     keys: set[tuple[str, int]] = set()
     bad: list[Path] = []
     if not folder.is_dir():
         return keys, bad
+    import pyarrow.parquet as pq
+
     for path in _parts(folder):
         try:
-            t = pq.ParquetFile(path).read(columns=["cell_key", "seed"])
+            t = pq.ParquetFile(path).read(columns=["cell_key", "seed"], use_threads=False)
         except Exception:  # a torn or foreign file: its worlds are redone
             bad.append(path)
             continue
@@ -242,6 +247,8 @@ def read_bounds(root, sweep=None):
     import numpy as np
     import pyarrow as pa
     import pyarrow.parquet as pq
+
+    from ctograph.experiments.store import arrow_array
 
     folder = Path(root) / BOUNDS
     tables = []
@@ -266,7 +273,7 @@ def read_bounds(root, sweep=None):
             seen.add((k, s))
             order.append((rank[k] * n_seeds + seeds[s], i))
     order.sort()
-    return table.take(pa.array(np.array([i for _, i in order], dtype=np.int64)))
+    return table.take(arrow_array(np.array([i for _, i in order], dtype=np.int64), pa.int64()))
 
 
 def missing_worlds(root, sweep) -> list[tuple[int, int]]:
@@ -279,7 +286,13 @@ def _write_part(folder: Path, sweep, results: dict[str, list]) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ctograph.experiments.store import PART_PREFIX, PART_SUFFIX, TMP_SUFFIX, _scenario_fields
+    from ctograph.experiments.store import (
+        PART_PREFIX,
+        PART_SUFFIX,
+        TMP_SUFFIX,
+        _scenario_fields,
+        arrow_array,
+    )
 
     by_key = {c.key: c for c in sweep.cells}
     schema = _schema()
@@ -292,7 +305,7 @@ def _write_part(folder: Path, sweep, results: dict[str, list]) -> Path:
         cols["seed"].append(results["seed"][i])
         for name in BOUND_COLUMNS:
             cols[name].append(results[name][i])
-    table = pa.Table.from_pydict(cols, schema=schema)
+    table = pa.Table.from_arrays([arrow_array(cols[f.name], f.type) for f in schema], schema=schema)
     name = f"{PART_PREFIX}{uuid.uuid4().hex}"
     tmp = folder / f".{name}{TMP_SUFFIX}"
     final = folder / f"{name}{PART_SUFFIX}"
@@ -306,9 +319,10 @@ def _locked(root: Path):
     """Hold the store's lock (``DIR/.lock``), or raise ConfigError if a sweep holds it."""
     import fcntl
 
-    from ctograph.experiments.store import LOCK
+    from ctograph.experiments.store import LOCK, PARENT_ONLY_FDS
 
     fd = os.open(root / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    PARENT_ONLY_FDS.add(fd)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -316,6 +330,7 @@ def _locked(root: Path):
             raise ConfigError(f"results={str(root)!r}: in use by another running sweep") from None
         yield
     finally:
+        PARENT_ONLY_FDS.discard(fd)
         os.close(fd)
 
 
@@ -368,7 +383,7 @@ def _chunks(items: list[tuple[str, object, int]], workers: int, chunk_size: int 
 def _execute(chunks, workers: int) -> Iterator[dict[str, list]]:
     from ctograph.experiments.runner import _execute_local
 
-    return _execute_local(chunks, workers, task=bound_chunk)
+    return _execute_local(chunks, workers, task=bound_chunk, warm=warm_bounds)
 
 
 def _check_chunk_size(chunk_size) -> None:

@@ -27,7 +27,14 @@ _Out = Annotated[
 _Jobs = Annotated[
     int, typer.Option("--jobs", "-j", help="Local worker processes; -1 = all cores, 1 = no pool.")
 ]
-_Backend = Annotated[str, typer.Option("--backend", help="Where runs execute: local or dask.")]
+_Backend = Annotated[
+    str,
+    typer.Option(
+        "--backend",
+        help="Where runs execute: local (this process and forked workers; loky off Linux), "
+        "loky (fresh worker processes) or dask.",
+    ),
+]
 _Scheduler = Annotated[
     str | None,
     typer.Option(

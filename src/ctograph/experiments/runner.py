@@ -2,13 +2,20 @@
 
 The runs a store does not hold yet are packed into chunks (a few dozen runs
 each, never splitting the controllers of one cell and seed, who share one
-world), and each chunk is one joblib task: run in this process (``jobs=1``),
-in local worker processes (``jobs > 1``, joblib's loky backend, one compiled
-kernel and one thread per process), or on a Dask cluster (joblib's Dask
-backend). Each finished chunk is stored as one atomic Parquet part
+world), and each chunk is one task: run in this process (``jobs=1``), in
+local processes (``jobs > 1``), or on a Dask cluster (joblib's Dask backend).
+Each finished chunk is stored as one atomic Parquet part
 (:mod:`ctograph.experiments.store`) by this process, so workers need no shared
 file system. A run depends only on ``(scenario, seed)``, so the stored numbers
 are the same whatever the backend, the number of workers or the chunking.
+
+Local processes (``backend="local"``), on Linux: this process loads the
+compiled kernels, forks ``jobs - 1`` workers, which inherit them (their pages
+are shared, not copied), and runs chunks itself between storing the parts the
+workers send back, so ``jobs`` processes simulate and no process sits idle
+holding a copy of the kernels. Elsewhere, or with ``backend="loky"``: ``jobs``
+fresh loky worker processes (joblib), each importing ctograph and loading the
+kernels itself, this process only storing. Either way one thread per process.
 """
 
 from __future__ import annotations
@@ -16,7 +23,12 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import pickle
+import signal
+import sys
+import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,14 +37,26 @@ from ctograph.constraints import ConfigError
 from ctograph.experiments.store import RESULT_COLUMNS, Store
 from ctograph.experiments.sweep import Sweep, Task
 
-__all__ = ["BACKENDS", "SweepRun", "make_chunks", "resolve_jobs", "run_chunk", "run_sweep"]
+__all__ = [
+    "BACKENDS",
+    "SweepRun",
+    "local_pool",
+    "make_chunks",
+    "resolve_jobs",
+    "run_chunk",
+    "run_sweep",
+    "warm_runs",
+]
 
-BACKENDS = ("local", "dask")
+BACKENDS = ("local", "loky", "dask")
 #: Chunks per worker the runs are split into (load balance vs per-task overhead).
 CHUNKS_PER_WORKER = 8
 MAX_CHUNK = 256
 #: How long to try reaching a Dask scheduler.
 CONNECT_TIMEOUT = "10s"
+#: Chunks sent ahead to each forked worker: one running, one waiting, so that a worker
+#: never waits for this process to finish the chunk it runs itself.
+FORK_DEPTH = 2
 _THREAD_VARS = (
     "NUMBA_NUM_THREADS",
     "OMP_NUM_THREADS",
@@ -94,8 +118,23 @@ def _limit_threads() -> None:
         os.environ.setdefault(var, "1")
 
 
+def warm_runs(items: list[tuple[str, object, int, int]]) -> None:
+    """Load the compiled loop of a chunk's runs into this process, once per process.
+
+    So that no run's wall time includes it; and, before the workers are forked,
+    so that they inherit it instead of loading it each.
+    """
+    global _WARM
+    if not _WARM and items:
+        from ctograph.loop import simulate
+
+        key, scenario, seed, cell = items[0]
+        simulate(scenario.replace(n_steps=1), seed=seed)
+        _WARM = True
+
+
 def run_chunk(items: list[tuple[str, object, int, int]]) -> dict[str, list]:
-    """Run a chunk of runs; the joblib task.
+    """Run a chunk of runs; the task.
 
     Parameters
     ----------
@@ -111,12 +150,7 @@ def run_chunk(items: list[tuple[str, object, int, int]]) -> dict[str, list]:
     from ctograph.loop import simulate
     from ctograph.world import World
 
-    global _WARM
-    if not _WARM and items:
-        # Load the compiled loop once per process, so that no run's wall time includes it.
-        key, scenario, seed, cell = items[0]
-        simulate(scenario.replace(n_steps=1), seed=seed)
-        _WARM = True
+    warm_runs(items)
     out: dict[str, list] = {"run_key": [], **{name: [] for name in RESULT_COLUMNS}}
     world, world_id = None, None
     for key, scenario, seed, cell in items:
@@ -196,14 +230,54 @@ def _connect(scheduler: str):
 
 
 # ------------------------------------------------------------------ execute
-def _execute_local(chunks, workers: int, task: Callable | None = None) -> Iterator[dict[str, list]]:
-    """Run ``task`` (default :func:`run_chunk`) on each chunk, in loky workers if > 1."""
+def local_pool() -> str:
+    """The default local pool: ``"fork"`` on Linux, else ``"loky"``.
+
+    Fork only on Linux: macOS forbids forking a process that has loaded some
+    system frameworks, and Windows has no fork.
+    """
+    return "fork" if sys.platform.startswith("linux") and hasattr(os, "fork") else "loky"
+
+
+def _execute_local(
+    chunks,
+    workers: int,
+    task: Callable | None = None,
+    warm: Callable | None = None,
+    pool: str | None = None,
+) -> Iterator[dict[str, list]]:
+    """Run ``task`` (default :func:`run_chunk`) on each chunk; the results in any order.
+
+    With ``workers == 1``, in this process. Else ``pool`` (default
+    :func:`local_pool`): ``"fork"``, this process and ``workers - 1`` processes
+    forked now, once ``warm`` (default :func:`warm_runs`) has loaded the kernels
+    here; or ``"loky"``, ``workers`` loky processes. Close the iterator
+    (``contextlib.closing``) to stop the workers early.
+    """
     task = run_chunk if task is None else task
+    warm = warm_runs if task is run_chunk and warm is None else warm
     if workers == 1 or len(chunks) <= 1:
-        _limit_threads()
-        for chunk in chunks:
-            yield task(chunk)
-        return
+        return _in_process(chunks, task)
+    pool = local_pool() if pool is None else pool
+    if pool not in ("fork", "loky"):
+        raise ConfigError(f"pool={pool!r}: must be fork or loky")
+    # Forking a process that runs other threads can deadlock the child on a lock one of
+    # them held at the fork (logging's, an import lock). Our own threads (the progress
+    # bar) start after the fork; a caller's Python threads (a Dask client, a GUI) make
+    # us use loky instead. Native threads (OpenBLAS's, Arrow's pools) are fork-safe:
+    # their libraries reset them at fork, and the workers call neither.
+    if pool == "fork" and threading.active_count() == 1:
+        return _Forked(chunks, workers, task, warm)
+    return _loky(chunks, workers, task)
+
+
+def _in_process(chunks, task: Callable) -> Iterator[dict[str, list]]:
+    _limit_threads()
+    for chunk in chunks:
+        yield task(chunk)
+
+
+def _loky(chunks, workers: int, task: Callable) -> Iterator[dict[str, list]]:
     from joblib import Parallel, delayed, parallel_config
 
     with parallel_config(backend="loky", inner_max_num_threads=1):
@@ -215,6 +289,173 @@ def _execute_local(chunks, workers: int, task: Callable | None = None) -> Iterat
             yield from gen
         finally:
             gen.close()
+
+
+class WorkerError(RuntimeError):
+    """A forked worker process died (killed, out of memory, crashed) before sending back."""
+
+
+class _Forked:
+    """This process and ``workers - 1`` forked workers run ``task`` on the chunks.
+
+    The workers are forked here, once the kernels are loaded in this process
+    (``warm``), so that they share those pages with it instead of each loading
+    a copy of its own; and before the caller starts a progress bar (a thread)
+    or stores a part. Each worker gets chunks over its own pipe,
+    :data:`FORK_DEPTH` ahead; this process runs the others one at a time, and
+    between two of them hands over what the workers sent back (the caller
+    stores it while this iterator waits).
+    """
+
+    def __init__(self, chunks, workers: int, task: Callable, warm: Callable | None):
+        _limit_threads()
+        if warm is not None:
+            warm(chunks[0])
+        self.procs = _fork_workers(workers - 1, task)
+        self._gen = self._run(deque(chunks), task)
+
+    def __iter__(self) -> Iterator[dict[str, list]]:
+        return self._gen
+
+    def close(self) -> None:
+        self._gen.close()
+        _stop_workers(self.procs, kill=True)
+
+    def _run(self, pending: deque, task: Callable) -> Iterator[dict[str, list]]:
+        from multiprocessing.connection import wait
+
+        busy = {conn: 0 for _, conn in self.procs}
+        pids = {conn: pid for pid, conn in self.procs}
+        finished = False
+        try:
+            while pending or any(busy.values()):
+                for conn in busy:
+                    while busy[conn] < FORK_DEPTH and pending:
+                        data = pickle.dumps(pending.popleft(), pickle.HIGHEST_PROTOCOL)
+                        try:
+                            conn.send_bytes(data)
+                        except OSError:  # BrokenPipeError: the worker died
+                            raise WorkerError(_death(pids[conn])) from None
+                        busy[conn] += 1
+                done = []
+                for conn in wait([c for c, n in busy.items() if n], 0 if pending else None):
+                    try:
+                        status, value = pickle.loads(conn.recv_bytes())
+                    except (EOFError, OSError):
+                        raise WorkerError(_death(pids[conn])) from None
+                    busy[conn] -= 1
+                    if status == "error":
+                        raise value
+                    done.append(value)
+                if not done and pending:
+                    done = [task(pending.popleft())]
+                yield from done
+            finished = True
+        finally:
+            _stop_workers(self.procs, kill=not finished)
+
+
+def _fork_workers(n: int, task: Callable) -> list[tuple[int, object]]:
+    """Fork ``n`` workers; (pid, this process's end of its pipe) each."""
+    from multiprocessing import Pipe
+
+    from ctograph.experiments.store import PARENT_ONLY_FDS
+
+    procs: list[tuple[int, object]] = []
+    parent_pid = os.getpid()
+    try:
+        for _ in range(n):
+            here, there = Pipe(duplex=True)
+            pid = os.fork()
+            if pid == 0:  # the worker
+                code = 1
+                try:
+                    here.close()
+                    for _, conn in procs:  # the other workers' pipes: EOF when this process dies
+                        conn.close()
+                    for fd in PARENT_ONLY_FDS:  # the store's lock stays this process's
+                        with contextlib.suppress(OSError):
+                            os.close(fd)
+                    _worker(there, task, parent_pid)
+                    code = 0
+                finally:
+                    os._exit(code)  # no atexit handlers, no flushing this process's buffers
+            there.close()
+            procs.append((pid, here))
+    except BaseException:
+        _stop_workers(procs, kill=True)
+        raise
+    return procs
+
+
+def _worker(conn, task: Callable, parent_pid: int) -> None:
+    """A forked worker's loop: receive a chunk, send back ("ok", result) or ("error", exc)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the main process stops us
+    _die_with(parent_pid)
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):  # the main process is gone
+            return
+        if not data:
+            return
+        try:
+            out = pickle.dumps(("ok", task(pickle.loads(data))), pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # sent back and raised there, with where it happened
+            out = _pickled_error(exc)
+        try:
+            conn.send_bytes(out)
+        except OSError:
+            return
+
+
+def _pickled_error(exc: Exception) -> bytes:
+    import traceback
+
+    where = "".join(traceback.format_exception(exc)).rstrip()
+    with contextlib.suppress(Exception):
+        exc.add_note(f"(in worker process {os.getpid()})\n{where}")
+        out = pickle.dumps(("error", exc), pickle.HIGHEST_PROTOCOL)
+        pickle.loads(out)  # an exception that does not pickle back is sent as its text
+        return out
+    return pickle.dumps(("error", RuntimeError(f"in worker process {os.getpid()}:\n{where}")))
+
+
+def _die_with(parent_pid: int) -> None:
+    """Have the kernel kill this process when the main process dies (SIGKILL included)."""
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # died before prctl
+        os._exit(1)
+
+
+def _death(pid: int) -> str:
+    try:
+        _, status = os.waitpid(pid, 0)
+    except ChildProcessError:
+        return f"worker process {pid} died"
+    if os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        return f"worker process {pid} was killed by {signal.Signals(sig).name}"
+    return f"worker process {pid} exited with status {os.waitstatus_to_exitcode(status)}"
+
+
+def _stop_workers(procs: list, kill: bool) -> None:
+    """Stop and reap the workers: ask idle ones to exit; ``kill``: SIGKILL them (busy ones)."""
+    while procs:
+        pid, conn = procs.pop()
+        if kill:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        else:
+            with contextlib.suppress(OSError):
+                conn.send_bytes(b"")
+        conn.close()
+        with contextlib.suppress(ChildProcessError):
+            os.waitpid(pid, 0)
 
 
 def _execute_dask(chunks, client) -> Iterator[dict[str, list]]:
@@ -251,7 +492,10 @@ def run_sweep(
     jobs : int, default -1
         Local worker processes; -1 for all cores, 1 to run in this process.
         Ignored with ``backend="dask"`` (the cluster's workers are used).
-    backend : {"local", "dask"}, default "local"
+    backend : {"local", "loky", "dask"}, default "local"
+        ``"local"``: on Linux this process and ``jobs - 1`` forked workers
+        (elsewhere as ``"loky"``); ``"loky"``: ``jobs`` fresh loky worker
+        processes; ``"dask"``: the workers of a Dask cluster.
     scheduler : str, optional
         Address of the Dask scheduler (``tcp://host:8786``); required for Dask.
     fresh : bool, default False
@@ -298,9 +542,15 @@ def run_sweep(
     try:
         store.prepare()
         chunks = make_chunks(todo, workers, chunk_size)
-        if backend == "local":
+        if client is None:
             workers = min(workers, max(1, len(chunks)))
-        results = _execute_dask(chunks, client) if client else _execute_local(chunks, workers)
+        # Local workers start here (forked ones: after the store has its lock, which they
+        # do not keep, and before the progress bar starts its thread).
+        results = (
+            _execute_dask(chunks, client)
+            if client
+            else _execute_local(chunks, workers, pool="loky" if backend == "loky" else None)
+        )
         with contextlib.closing(results), _progress(sweep, n_skipped, quiet) as advance:
             for res in results:
                 store.write_part(res)

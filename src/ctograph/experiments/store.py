@@ -51,6 +51,8 @@ TMP_SUFFIX = ".parquet.tmp"
 #: Files and folders of a store that ``--fresh`` removes (nothing else in DIR is touched).
 REPORT_FILES = ("report.md", "report.tex", "report.csv", "paired.csv", "cells.csv")
 FORMAT = 1
+#: Descriptors this process holds for a store (its lock) that forked workers close.
+PARENT_ONLY_FDS: set[int] = set()
 
 #: Columns that come from the run itself (after the scenario's).
 RESULT_COLUMNS = {
@@ -112,6 +114,57 @@ def _schema():
         "bool": pa.bool_(),
     }
     return pa.schema([(name, types[t]) for name, t in columns().items()])
+
+
+def arrow_array(values, type_):
+    """A pyarrow Array of ``values`` (Python scalars or a numpy array) of type ``type_``.
+
+    Built from raw buffers rather than with ``pa.array``, because the first
+    ``pa.array`` call of a process imports pandas (to check whether the values
+    are pandas objects): about 50 MB resident and 0.3 s in the process that
+    writes every part while the workers run. The same array as
+    ``pa.array(values, type=type_)``; anything but plain strings, booleans,
+    integers and floats (a None, say) goes through ``pa.array``.
+    """
+    import numpy as np
+    import pyarrow as pa
+
+    n = len(values)
+    kind = _KINDS.get(str(type_))
+    if kind is None or not _all_of(values, kind):
+        return pa.array(values, type=type_)
+    if kind == "string":
+        data = [v.encode() for v in values]
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum([len(b) for b in data], out=offsets[1:])
+        if offsets[-1] >= 2**31 - 1:
+            return pa.array(values, type=type_)
+        buffers = [None, pa.py_buffer(offsets.astype(np.int32)), pa.py_buffer(b"".join(data))]
+    elif kind == "bool":
+        bits = np.packbits(np.asarray(values, dtype=bool), bitorder="little")
+        buffers = [None, pa.py_buffer(bits)]
+    else:
+        buffers = [None, pa.py_buffer(np.ascontiguousarray(values, dtype=kind))]
+    return pa.Array.from_buffers(type_, n, buffers)
+
+
+#: Arrow type (``str(type)``) -> what :func:`arrow_array` builds from buffers.
+_KINDS = {"string": "string", "bool": "bool", "int64": "int64", "double": "float64"}
+
+
+def _all_of(values, kind: str) -> bool:
+    """Whether every value is exactly of ``kind`` (else ``pa.array`` decides what to do)."""
+    import numpy as np
+
+    if isinstance(values, np.ndarray):
+        return kind != "string" and values.ndim == 1 and values.dtype == np.dtype(kind)
+    if kind == "string":
+        return all(type(v) is str for v in values)
+    if kind == "bool":
+        return all(type(v) is bool or type(v) is np.bool_ for v in values)
+    if kind == "int64":
+        return all(type(v) is int or type(v) is np.int64 for v in values)
+    return all(type(v) is float or type(v) is np.float64 for v in values)
 
 
 def task_row(sweep: Sweep, task: Task) -> dict[str, Any]:
@@ -223,6 +276,7 @@ class Store:
             os.close(fd)
             raise ConfigError(f"out={str(self.root)!r}: in use by another running sweep") from None
         self._lock_fd = fd
+        PARENT_ONLY_FDS.add(fd)
         for path in self._stale:
             path.unlink(missing_ok=True)
         for path in self.runs_dir.glob(f".{PART_PREFIX}*{TMP_SUFFIX}"):
@@ -231,6 +285,7 @@ class Store:
 
     def close(self) -> None:
         if self._lock_fd is not None:
+            PARENT_ONLY_FDS.discard(self._lock_fd)
             os.close(self._lock_fd)
             self._lock_fd = None
 
@@ -265,7 +320,10 @@ class Store:
                 cols[name].append(value)
             for name in RESULT_COLUMNS:
                 cols[name].append(results[name][i])
-        table = pa.Table.from_pydict(cols, schema=_schema())
+        schema = _schema()
+        table = pa.Table.from_arrays(
+            [arrow_array(cols[f.name], f.type) for f in schema], schema=schema
+        )
         name = f"{PART_PREFIX}{uuid.uuid4().hex}"
         tmp = self.runs_dir / f".{name}{TMP_SUFFIX}"
         final = self.runs_dir / f"{name}{PART_SUFFIX}"
@@ -293,15 +351,16 @@ def remove(root) -> None:
 # ----------------------------------------------------------------- helpers
 def _scan(runs_dir: Path) -> tuple[set[str], list[Path]]:
     """Keys in the complete parts of ``runs_dir``, and the parts that cannot be read."""
-    import pyarrow.parquet as pq
-
     keys: set[str] = set()
     bad: list[Path] = []
     if not runs_dir.is_dir():
-        return keys, bad
+        return keys, bad  # pyarrow not even imported: a new store forks workers before it
+    import pyarrow.parquet as pq
+
     for path in sorted(runs_dir.glob(f"{PART_PREFIX}*{PART_SUFFIX}")):
         try:
-            part = pq.ParquetFile(path).read(columns=["run_key"]).column(0).to_pylist()
+            table = pq.ParquetFile(path).read(columns=["run_key"], use_threads=False)
+            part = table.column(0).to_pylist()
         except Exception:  # a torn or foreign file: its runs are redone
             bad.append(path)
             continue
@@ -334,9 +393,9 @@ def _read_sorted(runs_dir: Path, sweep: Sweep):
     n = len(sweep.tasks)
     rank = {t.key: i for i, t in enumerate(sweep.tasks)}
     order = np.argsort([rank.get(k, n) for k in keys], kind="stable")
-    table = table.take(pa.array(order, type=pa.int64()))
+    table = table.take(arrow_array(order, pa.int64()))
     known = [k in index for k in table.column("run_key").to_pylist()]
-    return table.filter(pa.array(known, type=pa.bool_()))
+    return table.filter(arrow_array(known, pa.bool_()))
 
 
 def _manifest(sweep: Sweep) -> str:
