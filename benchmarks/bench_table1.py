@@ -9,7 +9,12 @@ forked processes, every 250 ms) and the peak kept.
 
 Variants:
 
-- ``ctograph table1``: the command, when it exists (store and report included);
+- ``ctograph table1``: the command, when it exists (store and report included),
+  with its default local backend (on Linux: the main process and forked
+  workers that inherit its loaded kernels);
+- ``table1-loky``: the same command with ``--backend loky`` (fresh worker
+  processes, each loading the kernels; the main process only stores), when
+  the command offers it;
 - ``runner``: ``ctograph.experiments.runner.run_sweep`` on the Table 1 sweep,
   when the command does not exist yet;
 - ``joblib-fork`` / ``joblib-loky``: ``benchmarks/table1_joblib.py``, the runs
@@ -72,11 +77,20 @@ def table1_command(out_dir: str) -> list[str] | None:
     return cmd
 
 
+def _help_text() -> str:
+    p = subprocess.run([sys.executable, "-m", "ctograph", "table1", "--help"],
+                       env=_common.subprocess_env(), capture_output=True, text=True,
+                       cwd=_common.ROOT)  # fmt: skip
+    return p.stdout if p.returncode == 0 else ""
+
+
 def variants(tmp: str) -> dict[str, list[str]]:
     out = {}
     cmd = table1_command(tmp + "/store")
     if cmd is not None:
         out["table1"] = cmd
+        if "loky" in _help_text():
+            out["table1-loky"] = [*cmd, "--backend", "loky"]
     else:
         try:
             import ctograph.experiments.runner  # noqa: F401
