@@ -34,7 +34,7 @@ from ctograph._kernels.coverage import count_nb
 from ctograph._kernels.dispatch import HOLD, plan_nb
 from ctograph._kernels.hill_climb import HCHP, perturb_nb
 from ctograph._kernels.observers import clip_nb, move_nb
-from ctograph._kernels.prediction import predict_nb
+from ctograph._kernels.prediction import predict_packed_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.targets import advance_nb, positions_nb
 from ctograph.controllers import make
@@ -271,7 +271,7 @@ def timer_overhead_ns(hz: float, n: int = 100_000) -> float:
 def stages(runs, hz: float, repeats: int = 3) -> dict:
     """Median time of the perturbation and the prediction stages of the hill climbers' calls.
 
-    Calls ``_kernels.hill_climb.perturb_nb`` and ``_kernels.prediction.predict_nb``
+    Calls ``_kernels.hill_climb.perturb_nb`` and ``_kernels.prediction.predict_packed_nb``
     as ``plan_hill_climb_nb`` does (parameter vector layout of
     ``_kernels.hill_climb``), on the recorded states; the rest of a call
     (scoring and selection) is the whole call minus these. Returns microseconds.
@@ -309,13 +309,15 @@ def _stages_nb(obs, prev, nxt, offset, length, calls, key, n_cand, delta, single
     pts = np.empty((n_tgt * max_paths, 2))
     weights = np.empty(n_tgt * max_paths)
     counts = np.empty(n_tgt, dtype=np.int64)
+    first = np.empty(n_tgt, dtype=np.int64)
     for i in range(calls.shape[0]):
         c0 = cycles_nb()
         perturb_nb(obs[i], n_cand, delta, single, key, calls[i], width, height, cand)
         c1 = cycles_nb()
         if predict:
-            predict_nb(xy, indptr, indices, lengths, prev[i], nxt[i], offset[i], length[i],
-                       distance, u_turns, max_paths, pts, weights, counts)  # fmt: skip
+            predict_packed_nb(xy, indptr, indices, lengths, prev[i], nxt[i], offset[i], length[i],
+                              distance, u_turns, max_paths, pts, weights, first,
+                              counts)  # fmt: skip
         c2 = cycles_nb()
         ticks[i, 0] = c1 - c0
         ticks[i, 1] = c2 - c1

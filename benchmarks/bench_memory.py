@@ -5,7 +5,8 @@ simulation with the controller (so the compiled code is loaded), reads its
 resident memory, then builds the world and runs the full scenario, and reports
 the growth of its peak resident memory (``ru_maxrss``). That growth is what
 the run holds: world, state, scratch and the controller's workspace. The
-workspace each controller asks for (``Controller.workspace``) is reported too.
+workspace each controller reserves (``Controller.workspace``, zero-filled
+lazily by the OS, so resident only where a kernel writes) is reported too.
 
 Usage::
 

@@ -253,7 +253,7 @@ def memory() -> str:
     if d is None:
         return "_(run `python benchmarks/bench_memory.py`)_"
     rows = [
-        "| axis | value | controller | peak RSS growth | planner workspace | graph arrays "
+        "| axis | value | controller | peak RSS growth | planner workspace reserved | graph arrays "
         "| process peak |",
         "|---|---|---|---|---|---|---|",
     ]
