@@ -219,8 +219,9 @@ def scaling() -> str:
                 fits.append(
                     f"building a {wp['n_vertices']:,}-vertex world: Delaunay "
                     f"{wp['delaunay_s']:.2f} s, `graph.from_edges` {wp['from_edges_s']:.2f} s "
-                    f"(of which `np.unique(edges, axis=0)` {wp['unique_edges_axis0_s']:.2f} s; "
-                    f"{wp['unique_edges_int64_keys_s']:.2f} s on int64 keys), duplicate check "
+                    f"(it deduplicates edges on int64 keys, {wp['unique_edges_int64_keys_s']:.2f} s"
+                    f"; `np.unique(edges, axis=0)` takes {wp['unique_edges_axis0_s']:.2f} s), "
+                    f"duplicate check "
                     f"{wp['duplicate_check_s']:.2f} s"
                 )
         out.append(
