@@ -109,3 +109,38 @@ def test_sigkill_then_same_command_gives_the_uninterrupted_table(tmp_path):
     a = load(out).drop(columns="wall_seconds").reset_index(drop=True)
     b = load(clean).drop(columns="wall_seconds").reset_index(drop=True)
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_ctrl_c_stops_the_sweep_with_status_130_and_the_same_command_resumes(tmp_path):
+    spec = tmp_path / "killme.toml"
+    spec.write_text(textwrap.dedent(SPEC))
+    sweep = load_sweep(spec)
+    out = tmp_path / "interrupted"
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    # as a terminal's Ctrl-C: SIGINT to the whole process group (the forked worker too),
+    # with Python's default handler even if this process was started with SIGINT ignored
+    proc = subprocess.Popen(
+        _command(spec, out, 2), env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while len(_parts(out)) < 3 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert proc.poll() is None, f"the sweep ended before it could be interrupted: {proc.stderr}"
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "ctograph: interrupted"
+    assert not (out / "report.md").exists()
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):  # no worker left behind
+        os.killpg(proc.pid, 0)
+    rows = _rows(out)
+    assert rows.run_key.is_unique and 0 < len(rows) < sweep.n_runs
+
+    p = subprocess.run(_command(spec, out, 2), env=env, capture_output=True, text=True,
+                       timeout=300)  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rows = _rows(out)
+    assert len(rows) == sweep.n_runs and set(rows.run_key) == {t.key for t in sweep.tasks}

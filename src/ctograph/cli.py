@@ -254,7 +254,11 @@ def main(argv: list[str] | None = None) -> int:
     from ctograph.graph import GraphError
 
     try:
-        app(args=argv, prog_name="ctograph", standalone_mode=False)
+        # Outside standalone mode typer returns, not raises, the status of an exit, and
+        # turns Ctrl-C into the status 130.
+        status = app(args=argv, prog_name="ctograph", standalone_mode=False)
+    except KeyboardInterrupt:  # raised outside the command (while importing, parsing)
+        status = 130
     except (ConfigError, GraphError) as exc:
         typer.echo(f"ctograph: error: {_one_line(exc)}", err=True)
         return 2
@@ -270,9 +274,11 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Exit as exc:
         return exc.exit_code
     except typer.Abort:
-        typer.echo("ctograph: aborted", err=True)
+        status = 130
+    if status == 130:
+        typer.echo("ctograph: interrupted", err=True)
         return 130
-    return 0
+    return status if isinstance(status, int) else 0
 
 
 if __name__ == "__main__":
