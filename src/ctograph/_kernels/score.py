@@ -49,10 +49,6 @@ import numpy as np
 
 from ctograph._kernels import jit
 
-SURE = 0
-NEVER = 1
-UNSURE = 2
-
 #: Relative safety margin of the reach classification (far above float64 rounding).
 MARGIN = 1e-8
 #: Relative tolerance of the early exit for non-integer scores.
