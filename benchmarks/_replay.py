@@ -39,7 +39,7 @@ from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.targets import advance_nb, positions_nb
 from ctograph.controllers import make
 from ctograph.controllers.compiled import CompiledController
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 from ctograph.world import World
 
 

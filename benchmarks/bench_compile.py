@@ -28,7 +28,7 @@ import ctograph
 from ctograph import Scenario
 from ctograph.controllers import available, make
 from ctograph.controllers.compiled import CompiledController
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 t_import = time.perf_counter() - t0
 s = Scenario(n_steps=20)
 first = {}

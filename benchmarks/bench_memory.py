@@ -28,7 +28,7 @@ import json, resource, sys
 import psutil
 from ctograph import Scenario
 from ctograph.controllers import make
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 from ctograph.world import World
 field, value, name, steps = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 simulate(Scenario(n_steps=8), name, seed=0)

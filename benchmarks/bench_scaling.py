@@ -38,7 +38,7 @@ import numpy as np  # noqa: E402
 
 import _replay  # noqa: E402
 from ctograph import Scenario  # noqa: E402
-from ctograph.loop import simulate  # noqa: E402
+from ctograph.simulation import simulate  # noqa: E402
 from ctograph.world import World  # noqa: E402
 
 AXES = {

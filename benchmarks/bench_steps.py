@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 from ctograph import Scenario  # noqa: E402
 from ctograph.controllers import available, make  # noqa: E402
 from ctograph.controllers.compiled import CompiledController  # noqa: E402
-from ctograph.loop import simulate  # noqa: E402
+from ctograph.simulation import simulate  # noqa: E402
 from ctograph.world import World  # noqa: E402
 
 

@@ -106,7 +106,7 @@ def variants(tmp: str) -> dict[str, list[str]]:
 
 WARM = (
     "from ctograph import Scenario\n"
-    "from ctograph.loop import simulate\n"
+    "from ctograph.simulation import simulate\n"
     "for name in ('kmeans', 'hc', 'hch', 'hchp'):\n"
     "    simulate(Scenario(n_steps=4), name, seed=0)\n"
 )
@@ -185,7 +185,7 @@ import json, sys, time
 sys.path.insert(0, sys.argv[1])
 import table1_joblib as t1
 from ctograph import Scenario
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 from ctograph.world import World
 for name in t1.CONTROLLERS:
     simulate(Scenario(n_steps=4), name, seed=0)

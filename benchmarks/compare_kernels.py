@@ -42,7 +42,7 @@ CASES = [
 CHILD = r"""
 import json, sys, time
 from ctograph import Scenario
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 from ctograph.world import World
 import ctograph
 out = []

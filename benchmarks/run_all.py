@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     print(f"load average {_common.load()}; compiling into {_common.NUMBA_CACHE}", flush=True)
     subprocess.run([sys.executable, "-c", "from ctograph.controllers import available\n"
-                    "from ctograph.loop import simulate\nfrom ctograph import Scenario\n"
+                    "from ctograph.simulation import simulate\nfrom ctograph import Scenario\n"
                     "[simulate(Scenario(n_steps=4), n, seed=0) for n in available()]"],
                    env=env, check=True, cwd=_common.ROOT)  # fmt: skip
     print(f"compiled in {time.perf_counter() - t0:.1f} s", flush=True)

@@ -53,7 +53,7 @@ def cells() -> list[dict]:
 def run_group(cell_index: int, changes: dict, seed: int) -> list[tuple]:
     """Every controller on one (configuration, seed): ``[(cell, controller, seed, rho)]``."""
     from ctograph import Scenario
-    from ctograph.loop import simulate
+    from ctograph.simulation import simulate
     from ctograph.world import World
 
     scenario = Scenario(**changes)
@@ -91,7 +91,7 @@ def main(argv=None) -> float:
     if args.backend == "fork":
         # load the compiled kernels once, before the workers are forked
         from ctograph import Scenario
-        from ctograph.loop import simulate
+        from ctograph.simulation import simulate
 
         for name in CONTROLLERS:
             simulate(Scenario(n_steps=4), name, seed=0)

@@ -17,7 +17,7 @@ from ctograph._kernels import coverage as cov
 from ctograph._kernels.dispatch import plan_nb
 from ctograph._kernels.targets import advance_nb, advance_positions_nb
 from ctograph.controllers import make
-from ctograph.loop import simulate
+from ctograph.simulation import simulate
 from ctograph.world import World
 
 pytest.importorskip("pytest_benchmark")

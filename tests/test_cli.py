@@ -59,11 +59,17 @@ def test_snapshot_png(tmp_path, capsys):
 
 def test_config_file_and_override(tmp_path, capsys):
     cfg = tmp_path / "s.toml"
-    cfg.write_text('n_steps = 25\nsensor_range = 7.5\nalgorithm = "random"\n')
-    code, out, _ = run_cli(["run", "--config", str(cfg), "--json", "--sr", "9"], capsys)
+    cfg.write_text('n_steps = 25\nsensor_range = 7.5\n[controller]\nname = "hc"\ndelta = 4.0\n')
+    code, out, _ = run_cli(
+        ["run", "--config", str(cfg), "--json", "--sr", "9", "--param", "n_candidates=200"], capsys
+    )
     d = json.loads(out)
     assert d["scenario"]["n_steps"] == 25 and d["scenario"]["sensor_range"] == 9
-    assert d["algorithm"] == "random"
+    assert d["algorithm"] == "hc" and d["params"]["n_candidates"] == 200
+    assert d["params"]["delta"] == 4.0
+    # another controller on the command line: the file's parameters do not apply to it
+    code, out, _ = run_cli(["run", "--config", str(cfg), "--json", "-a", "kmeans"], capsys)
+    assert json.loads(out)["params"] == {"alpha": 1.0, "max_iter": 100}
 
 
 def test_graphml_graph(tmp_path, capsys):

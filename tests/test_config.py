@@ -2,6 +2,7 @@ import pytest
 
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
+from ctograph.controllers import ControllerSpec
 
 
 def test_defaults_are_specs():
@@ -24,10 +25,13 @@ def test_coercion_and_aliases():
 
 def test_toml_roundtrip_and_unknown_keys(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text('sensor_range = 9.0\nalgorithm = "random"\n[params]\n')
+    p.write_text("sensor_range = 9.0\nn_steps = 10\n")
     s = Scenario.from_toml(p)
-    assert s.sensor_range == 9.0 and s.algorithm == "random"
+    assert s.sensor_range == 9.0 and s.n_steps == 10
     assert Scenario.from_dict(s.to_dict()) == s
+    p.write_text('sensor_range = 9.0\nalgorithm = "random"\n')
+    with pytest.raises(ConfigError, match="unknown key 'algorithm'"):
+        Scenario.from_toml(p)
     p.write_text("sensor_range = 9.0\nspeed = 1\n")
     with pytest.raises(ConfigError, match="unknown key 'speed'"):
         Scenario.from_toml(p)
@@ -45,6 +49,14 @@ def test_canonical_json_is_order_independent():
 
 def test_unknown_algorithm_and_param():
     with pytest.raises(ConfigError, match="algorithm='x': unknown controller"):
-        Scenario(algorithm="x")
+        ControllerSpec("x")
     with pytest.raises(ConfigError, match="not a parameter of 'hold'"):
-        Scenario(algorithm="hold", params={"z": 1})
+        ControllerSpec("hold", {"z": 1})
+
+
+def test_the_scenario_is_the_world_only():
+    assert "algorithm" not in Scenario.field_names() and "params" not in Scenario.field_names()
+    spec = ControllerSpec(" kmeans ", {"alpha": "0.5"})
+    assert spec == ControllerSpec("kmeans", {"alpha": 0.5, "max_iter": 100})
+    assert hash(spec) == hash(ControllerSpec("kmeans", {"alpha": 0.5}))
+    assert spec.to_dict() == {"name": "kmeans", "params": {"alpha": 0.5, "max_iter": 100}}

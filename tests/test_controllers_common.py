@@ -5,7 +5,7 @@ import pytest
 
 import ctograph
 from ctograph import Scenario
-from ctograph.controllers import StateView, available, get, make
+from ctograph.controllers import ControllerSpec, StateView, available, get, make
 from ctograph.controllers.compiled import CompiledController
 from ctograph.targets import positions
 from ctograph.world import World
@@ -21,8 +21,8 @@ def test_the_paper_controllers_are_registered():
 def _view(world, scenario, obs, dest, ts, call=0):
     tx = positions(world.graph, ts)
     return StateView(
-        0, call, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, world.graph, scenario,
-        np.random.default_rng(0), world.streams.controller_key,
+        0, call, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, np.zeros(0, np.int64),
+        world.graph, scenario, np.random.default_rng(0), world.streams.controller_key,
     )  # fmt: skip
 
 
@@ -48,7 +48,7 @@ def test_plans_are_finite_and_inside_the_field_on_degenerate_inputs(name, kind):
     for seed in range(4):
         world, obs, dest, ts = _degenerate(kind, seed)
         n = obs.shape[0]
-        scenario = world.scenario.replace(algorithm=name)
+        scenario = world.scenario
         outs = []
         for backend in ("numba", "numpy"):
             ctrl = make(name)
@@ -72,7 +72,7 @@ def test_twins_agree_over_many_random_states(name):
         )
         obs = rng.uniform(0, 150, (n, 2))
         dest = rng.uniform(0, 150, (n, 2))
-        scenario = world.scenario.replace(algorithm=name)
+        scenario = world.scenario
         outs = []
         for backend in ("numba", "numpy"):
             ctrl = make(name)
@@ -104,8 +104,8 @@ SCENARIOS = {
 @pytest.mark.parametrize("which", sorted(SCENARIOS))
 @pytest.mark.parametrize("seed", [0, 11])
 def test_every_backend_gives_the_same_run(name, which, seed):
-    s = SCENARIOS[which].replace(algorithm=name)
-    runs = [ctograph.simulate(s, seed=seed, backend=b) for b in ("compiled", "numba", "numpy")]
+    s = SCENARIOS[which]
+    runs = [ctograph.simulate(s, name, seed, backend=b) for b in ("compiled", "numba", "numpy")]
     for r in runs[1:]:
         assert np.array_equal(r.counts, runs[0].counts)
         assert r.n_plans == runs[0].n_plans
@@ -124,5 +124,5 @@ def test_params_are_documented_and_defaults_valid(name):
     cls = get(name)
     for key, p in cls.PARAMS.items():
         assert p.doc, f"{name}.{key} has no doc"
-    assert Scenario(algorithm=name).params == {k: p.default for k, p in cls.PARAMS.items()}
+    assert ControllerSpec(name).params == {k: p.default for k, p in cls.PARAMS.items()}
     assert repr(make(name)).startswith(cls.__name__)

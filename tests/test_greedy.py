@@ -8,12 +8,13 @@ import pytest
 import ctograph
 from ctograph import targets
 from ctograph._kernels import greedy as kernels
-from ctograph._kernels.greedy import plan_greedy_nb
+from ctograph._kernels.state import State, new_work
 from ctograph.config import ConfigError, Scenario
 from ctograph.controllers import StateView, available, make
-from ctograph.controllers.greedy import GreedyPredictive, plan_greedy_np, schedule
+from ctograph.controllers.compiled import rules_of
+from ctograph.controllers.greedy import GreedyPredictive, schedule
 from ctograph.graph import from_edges
-from ctograph.loop import BACKENDS
+from ctograph.simulation import BACKENDS
 from ctograph.world import World
 
 NAME = "greedy-predictive"
@@ -48,18 +49,19 @@ def _slot(graph, u, v):
 
 def plan_both(graph, state, observers, destinations, scenario, **params):
     """Destinations from the kernel and from the NumPy twin."""
-    p = GreedyPredictive(**params).kernel_params(scenario)
+    ctrl = GreedyPredictive(**params)
+    p = ctrl.params_record(scenario)
     observers = np.ascontiguousarray(observers, dtype=np.float64)
     destinations = np.ascontiguousarray(destinations, dtype=np.float64)
+    sim_state = State(
+        observers, destinations, state, targets.positions(graph, state), np.zeros(2, np.int64)
+    )
+    work = new_work(*ctrl.workspace(scenario))
+    rules = rules_of(scenario)
     outs = []
-    for fn in (plan_greedy_nb, plan_greedy_np):
+    for fn in (GreedyPredictive.kernel, GreedyPredictive.twin):
         out = np.full((observers.shape[0], 2), np.nan)
-        fn(
-            p, observers, destinations, state.prev, state.next, state.offset, state.length,
-            graph.xy, graph.indptr, graph.indices, graph.lengths, float(scenario.width),
-            float(scenario.height), float(scenario.sensor_range), float(scenario.target_speed),
-            bool(scenario.u_turns), out,
-        )  # fmt: skip
+        fn(p, work, 0, np.uint64(0), sim_state, graph.csr, rules, out)
         outs.append(out)
     return outs
 
@@ -96,11 +98,9 @@ def test_horizon_and_parameter_vector():
     assert make(NAME, horizon_scale=1.0).horizon(base.replace(update_rate=0.05)) == 20  # P
     assert make(NAME, horizon_scale=1.0, lookahead=8).horizon(base.replace(update_rate=0.05)) == 28
     assert make(NAME, horizon=7).horizon(base) == 7
-    v = ctrl.kernel_params(base)
-    n = int(v[0])
-    h = kernels.HEADER
-    steps, weights = v[h : h + n], v[h + n : h + 2 * n]
-    assert v.shape == (h + 2 * n + int(v[12]),)
+    v = ctrl.params_record(base)
+    steps, weights = v.steps, v.weights
+    assert steps.shape == weights.shape and v.window_blocks.shape[0] >= 1
     assert np.all(np.diff(steps) > 0) and steps[0] >= 1 and steps[-1] <= ctrl.horizon(base)
     assert np.all(weights >= 0)
 
@@ -154,8 +154,7 @@ def test_kernel_matches_twin_on_random_states(params):
 )
 def test_backends_give_the_same_counts(changes):
     scenario = Scenario(n_steps=40, n_observers=6, n_targets=10, n_vertices=16, **changes)
-    scenario = scenario.replace(algorithm=NAME)
-    runs = [ctograph.simulate(scenario, seed=3, backend=b) for b in BACKENDS]
+    runs = [ctograph.simulate(scenario, NAME, seed=3, backend=b) for b in BACKENDS]
     assert all(np.array_equal(runs[0].counts, r.counts) for r in runs[1:])
     assert runs[0].n_plans > 0
 
@@ -253,14 +252,15 @@ def test_plan_through_the_controller_on_degenerate_worlds(kind):
         rng = np.random.default_rng(seed)
         obs = rng.uniform(0, 150, (n, 2))
         obs[: n // 2] = rng.choice([0.0, 150.0], (n // 2, 2))  # corners and edges
-        scenario = world.scenario.replace(algorithm=NAME)
+        scenario = world.scenario
         outs = []
         for backend in ("numba", "numpy"):
             ctrl = make(NAME)
             ctrl.backend = backend
             view = StateView(
                 0, seed, obs, obs.copy(), targets.positions(world.graph, ts), ts.prev, ts.next,
-                ts.offset, ts.length, world.graph, scenario, np.random.default_rng(0),
+                ts.offset, ts.length, np.zeros(0, np.int64), world.graph, scenario,
+                np.random.default_rng(0),
                 world.streams.controller_key,
             )  # fmt: skip
             ctrl.reset(view)

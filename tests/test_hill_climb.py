@@ -1,4 +1,4 @@
-"""The hill climbing controllers hc, hch, hchp (SPEC.md section 6)."""
+"""The hill climbing controllers hc, hch, hchp (docs/model.md §6.5-§6.7)."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,7 @@ from scipy.spatial.distance import pdist
 import ctograph
 from ctograph import Scenario, metric, prediction
 from ctograph.constraints import ConfigError
-from ctograph.controllers import StateView, make
+from ctograph.controllers import ControllerSpec, StateView, make
 from ctograph.controllers.hill_climb import DEFAULT_HORIZON, perturb_np
 from ctograph.targets import positions
 from ctograph.world import World
@@ -24,13 +24,14 @@ def _world(n, m, seed=0, **fields):
 
 def _plan(alg, world, obs, dest, call=0, backend="numba", targets=None, **params):
     """One planning call of ``alg`` in ``world`` with the given observers and destinations."""
-    s = world.scenario.replace(algorithm=alg, params=params)
+    s = world.scenario
     ts = world.targets if targets is None else targets
     ctrl = make(alg, **params)
     ctrl.backend = backend
     tx = positions(world.graph, ts)
     view = StateView(
-        0, call, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, world.graph, s,
+        0, call, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, np.zeros(0, np.int64),
+        world.graph, s,
         np.random.default_rng(0), KEY,
     )  # fmt: skip
     ctrl.reset(view)
@@ -145,8 +146,8 @@ def test_hchp_with_horizon_zero_is_hch(perturb, origin):
         b, _ = _plan("hchp", world, obs, dest, seed, horizon=0, **p)
         assert np.array_equal(a, b)
     s = Scenario(n_steps=120, update="lossy", update_rate=0.5, u_turns=False)
-    r1 = ctograph.simulate(s.replace(algorithm="hch", params=p), seed=3)
-    r2 = ctograph.simulate(s.replace(algorithm="hchp", params={"horizon": 0, **p}), seed=3)
+    r1 = ctograph.simulate(s, ControllerSpec("hch", p), seed=3)
+    r2 = ctograph.simulate(s, ControllerSpec("hchp", {"horizon": 0, **p}), seed=3)
     assert np.array_equal(r1.counts, r2.counts)
 
 
@@ -223,10 +224,10 @@ def test_compiled_and_numpy_twins_agree(alg, params):
 
 
 def test_horizon_minus_one_is_the_update_period():
-    s = Scenario(update_rate=0.1, algorithm="hchp", params={"horizon": -1})
-    ctrl = make("hchp", **s.params)
-    assert ctrl.kernel_params(s)[5] == s.period == 10
-    assert make("hchp").kernel_params(s)[5] == DEFAULT_HORIZON
+    s = Scenario(update_rate=0.1)
+    ctrl = make("hchp", horizon=-1)
+    assert ctrl.params_record(s).horizon == s.period == 10
+    assert make("hchp").params_record(s).horizon == DEFAULT_HORIZON
 
 
 @pytest.mark.parametrize(
@@ -245,11 +246,11 @@ def test_horizon_minus_one_is_the_update_period():
 )
 def test_bad_parameters_are_refused(alg, params):
     with pytest.raises(ConfigError):
-        Scenario(algorithm=alg, params=params)
+        ControllerSpec(alg, params)
 
 
 def test_parameters_are_set_through_the_scenario():
-    s = Scenario(algorithm="hchp", params={"horizon": 3, "n_candidates": 20})
+    s = ControllerSpec("hchp", {"horizon": 3, "n_candidates": 20})
     assert s.params == {
         "n_candidates": 20,
         "delta": 10.0,
@@ -258,14 +259,13 @@ def test_parameters_are_set_through_the_scenario():
         "horizon": 3,
         "max_paths": 64,
     }
-    assert ctograph.simulate(s.replace(n_steps=20), seed=0).n_plans == 5
+    assert ctograph.simulate(Scenario(n_steps=20), s, seed=0).n_plans == 5
 
 
 def test_hchp_with_still_targets_is_hch_on_every_backend():
     # RV = 0: the prediction is where the targets are, whatever the horizon
     s = Scenario(n_steps=40, n_observers=4, n_targets=6, n_vertices=10, target_speed=0.0)
-    hch = ctograph.simulate(s.replace(algorithm="hch"), seed=2)
+    hch = ctograph.simulate(s, "hch", seed=2)
     for backend in ("compiled", "numba", "numpy"):
-        r = ctograph.simulate(s.replace(algorithm="hchp", params={"horizon": 7}), seed=2,
-                              backend=backend)  # fmt: skip
+        r = ctograph.simulate(s, ControllerSpec("hchp", {"horizon": 7}), 2, backend=backend)
         assert np.array_equal(r.counts, hch.counts)

@@ -127,8 +127,7 @@ def test_fused_advance_and_positions_equal_the_twins(u_turns, speed):
     b = a.copy()
     out = np.empty((300, 2))
     for _ in range(200):
-        advance_positions_nb(g.indptr, g.indices, g.lengths, g.xy, a.prev, a.next, a.offset,
-                             a.length, a.decisions, speed, u_turns, np.uint64(77), out)  # fmt: skip
+        advance_positions_nb(g.csr, a, speed, u_turns, np.uint64(77), out)
         targets.advance_np(g, b, speed, u_turns, 77)
         assert np.array_equal(out, targets.positions_np(g, b))
     for f in ("prev", "next", "offset", "length", "decisions"):

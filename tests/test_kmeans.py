@@ -11,7 +11,7 @@ from scipy.cluster.vq import kmeans2
 from ctograph import Scenario
 from ctograph._kernels.kmeans import lloyd_nb
 from ctograph.constraints import ConfigError
-from ctograph.controllers import StateView, make
+from ctograph.controllers import ControllerSpec, StateView, make
 from ctograph.controllers.kmeans import lloyd_np
 from ctograph.world import World
 
@@ -50,13 +50,14 @@ def _lloyd_by_hand(points, centres, max_iter):
 def _plan(alg, obs, dest, tx, backend="numba", **params):
     """One planning call of ``alg`` on the given arrays (graph and edge states unused)."""
     n, m = obs.shape[0], tx.shape[0]
-    scenario = Scenario(n_observers=n, n_targets=m, n_vertices=4, algorithm=alg, params=params)
+    scenario = Scenario(n_observers=n, n_targets=m, n_vertices=4)
     world = World.build(scenario, 0)
     ts = world.targets
     ctrl = make(alg, **params)
     ctrl.backend = backend
     view = StateView(
-        0, 0, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, world.graph, scenario,
+        0, 0, obs, dest, tx, ts.prev, ts.next, ts.offset, ts.length, np.zeros(0, np.int64),
+        world.graph, scenario,
         np.random.default_rng(0), 1,
     )  # fmt: skip
     ctrl.reset(view)
@@ -153,10 +154,10 @@ def test_compiled_and_numpy_twins_agree(alg):
 )
 def test_bad_parameters_are_refused(params):
     with pytest.raises(ConfigError):
-        Scenario(algorithm="kmeans", params=params)
+        ControllerSpec("kmeans", params)
 
 
 def test_parameters_are_set_through_the_scenario():
-    s = Scenario(algorithm="kmeans-mason", params={"alpha": "0.5"})
+    s = ControllerSpec("kmeans-mason", {"alpha": "0.5"})
     assert s.params == {"alpha": 0.5, "max_iter": 1}
-    assert Scenario(algorithm="kmeans").params == {"alpha": 1.0, "max_iter": 100}
+    assert ControllerSpec("kmeans").params == {"alpha": 1.0, "max_iter": 100}

@@ -7,7 +7,7 @@ import ctograph
 from ctograph import metric, targets
 from ctograph.config import Scenario
 from ctograph.controllers import Controller
-from ctograph.loop import ControllerOutputError
+from ctograph.simulation import ControllerOutputError
 from ctograph.world import World
 
 

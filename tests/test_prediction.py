@@ -282,7 +282,7 @@ def test_bad_arguments_name_the_parameter(kwargs, name):
 def test_bad_state_is_refused():
     g = star3()
     s = state(g, [1, 2], [0, 0], 0.5)
-    s.offset = s.offset[:1]
+    s = s._replace(offset=s.offset[:1])
     with pytest.raises(ValueError, match="shape"):
         predict(g, s, 0.5, 4)
     with pytest.raises(ValueError, match="state"):

@@ -22,16 +22,16 @@ scenarios = st.builds(
     update=st.sampled_from(["periodic", "lossy"]),
     n_steps=st.integers(1, 60),
     u_turns=st.booleans(),
-    algorithm=st.sampled_from(["hold", "random"]),
 )
+controllers = st.sampled_from(["hold", "random"])
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @SETTINGS
-@given(scenarios, st.integers(0, 10_000))
-def test_run_invariants(scenario, seed):
-    r = ctograph.simulate(scenario, seed=seed, record=True)
+@given(scenarios, controllers, st.integers(0, 10_000))
+def test_run_invariants(scenario, controller, seed):
+    r = ctograph.simulate(scenario, controller, seed, record=True)
     s = scenario
     assert ((r.counts >= 0) & (r.counts <= s.n_targets)).all()
     assert 0.0 <= r.rho <= 1.0
@@ -40,7 +40,7 @@ def test_run_invariants(scenario, seed):
     assert (o[..., 1] >= 0).all() and (o[..., 1] <= s.height).all()
     step = np.hypot(*(o[1:] - o[:-1]).transpose(2, 0, 1))
     assert (step <= s.observer_speed + 1e-9).all()
-    again = ctograph.simulate(scenario, seed=seed, record=True)
+    again = ctograph.simulate(scenario, controller, seed, record=True)
     assert np.array_equal(again.counts, r.counts) and np.array_equal(again.observers, o)
 
 

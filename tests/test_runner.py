@@ -76,7 +76,7 @@ def test_chunks_keep_worlds_together_and_cover_every_task():
         assert sorted(keys) == sorted(t.key for t in s.tasks)
         owner = {}
         for i, chunk in enumerate(chunks):
-            for _, _, seed, cell in chunk:
+            for _, _, _, seed, cell in chunk:
                 assert owner.setdefault((cell, seed), i) == i
     auto = make_chunks(list(s.tasks), workers=2)
     assert len(auto) >= 14  # about max(16, 8 x workers) chunks

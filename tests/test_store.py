@@ -47,7 +47,7 @@ def test_one_row_per_run_with_every_column(tmp_path):
     assert row.n_steps == 40 and row.n_targets == 10 and bool(row.u_turns)
     # The stored numbers are those of a plain simulate() of the same (scenario, seed).
     task = s.tasks[-1]
-    r = ctograph.simulate(task.scenario, seed=task.seed)
+    r = ctograph.simulate(task.scenario, task.spec, task.seed)
     assert row.rho == r.rho and row.anot == r.anot
     # Direct reading with pandas gives the same rows.
     direct = pd.read_parquet(tmp_path / "runs")

@@ -11,6 +11,7 @@ import pytest
 
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
+from ctograph.controllers import ControllerSpec
 from ctograph.experiments.sweep import cell_key, load_sweep, parse_sweep, run_key, table1_sweep
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -72,8 +73,8 @@ def test_parse_one_at_a_time(tmp_path):
     assert order == sorted(order)
     assert len({t.key for t in s.tasks}) == len(s.tasks)
     t = s.tasks[-1]
-    assert t.scenario.algorithm == "random" and t.scenario.target_speed == 0.9
-    assert t.key == run_key(t.scenario, t.seed)
+    assert t.spec.name == "random" and t.scenario.target_speed == 0.9
+    assert t.key == run_key(t.scenario, t.spec, t.seed)
 
 
 def test_grid_mode_and_slices(tmp_path):
@@ -190,12 +191,13 @@ def test_run_key_changes_with_every_field_and_the_seed():
         "sensor_range": 15.5, "target_speed": 0.55, "observer_speed": 1.5, "update_rate": 0.5,
         "update": "lossy", "n_steps": 51, "u_turns": False,
     }  # fmt: skip
-    fields = set(Scenario.field_names()) - {"graph", "algorithm", "params"}
+    fields = set(Scenario.field_names()) - {"graph"}
     assert fields == set(changed), "a new Scenario field: add it here"
-    keys = {run_key(base, 0), run_key(base, 1)}
+    hold = ControllerSpec("hold")
+    keys = {run_key(base, hold, 0), run_key(base, hold, 1)}
     for name, value in changed.items():
-        keys.add(run_key(base.replace(**{name: value}), 0))
-    keys.add(run_key(base.replace(algorithm="random"), 0))
+        keys.add(run_key(base.replace(**{name: value}), hold, 0))
+    keys.add(run_key(base, ControllerSpec("random"), 0))
     assert len(keys) == 2 + len(changed) + 1
     # A controller parameter changes it too (when the registry has one with parameters).
     from ctograph.controllers import available, get
@@ -204,10 +206,9 @@ def test_run_key_changes_with_every_field_and_the_seed():
     if with_params:
         name = with_params[0]
         p, spec = next(iter(get(name).PARAMS.items()))
-        s1 = base.replace(algorithm=name)
         alt = _another_value(spec.default)
-        s2 = base.replace(algorithm=name, params={p: alt})
-        assert run_key(s1, 0) != run_key(s2, 0)
+        s1, s2 = ControllerSpec(name), ControllerSpec(name, {p: alt})
+        assert run_key(base, s1, 0) != run_key(base, s2, 0)
 
 
 def _another_value(v):
@@ -223,16 +224,22 @@ def _another_value(v):
 def test_run_key_is_equal_for_equal_configurations():
     a = Scenario(n_steps=50, sensor_range=5)  # int 5 is coerced to 5.0
     b = Scenario(n_steps=50.0, sensor_range=5.0)
-    assert run_key(a, 3) == run_key(b, 3) and len(run_key(a, 3)) == 16
-    assert cell_key(a) == cell_key(a.replace(algorithm="random"))
+    c = ControllerSpec("random")
+    assert run_key(a, c, 3) == run_key(b, c, 3) and len(run_key(a, c, 3)) == 16
+    assert run_key(a, c, 3) == run_key(a, ControllerSpec("random", {}), 3)
+    assert cell_key(a) == cell_key(b) != cell_key(a.replace(n_steps=51))
 
 
 def test_run_key_is_stable_across_processes(tmp_path):
     code = (
-        "from ctograph.config import Scenario; from ctograph.experiments.sweep import run_key;"
-        "print(run_key(Scenario(n_steps=50, sensor_range=7.5, algorithm='random'), 11))"
+        "from ctograph import ControllerSpec, Scenario; from ctograph.experiments.sweep import "
+        "run_key; print(run_key(Scenario(n_steps=50, sensor_range=7.5), ControllerSpec('random'),"
+        " 11))"
     )
-    here = run_key(Scenario(n_steps=50, sensor_range=7.5, algorithm="random"), 11)
+    here = run_key(Scenario(n_steps=50, sensor_range=7.5), ControllerSpec("random"), 11)
+    # the key of this run before the world and the controller were separated: stored
+    # results stay valid
+    assert here == "958b228cee39c1d0"
     for hashseed in ("0", "12345"):
         env = {**os.environ, "PYTHONPATH": str(SRC), "PYTHONHASHSEED": hashseed}
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,

@@ -2,22 +2,34 @@
 
 A team of observers (free 2-D motion, sensor radius ``sensor_range``) keeps as
 many targets in view as possible while the targets drive along a road graph.
-``ctograph.simulate(scenario, controller="hchp", seed=0)`` runs one simulation.
+``ctograph.simulate(scenario, controller="hchp", seed=0)`` runs one simulation;
+``ctograph.Simulation`` runs one step by step. The model is docs/model.md.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-__all__ = ["ConfigError", "Scenario", "simulate", "__version__"]
+__all__ = [
+    "ConfigError",
+    "ControllerSpec",
+    "Scenario",
+    "Simulation",
+    "simulate",
+    "__version__",
+]
+
+_LAZY = {
+    "ConfigError": "ctograph.constraints",
+    "Scenario": "ctograph.config",
+    "ControllerSpec": "ctograph.controllers",
+    "Simulation": "ctograph.simulation",
+    "simulate": "ctograph.simulation",
+}
 
 
 def __getattr__(name):
     # Lazy, so that ``import ctograph.graph`` does not pull in the whole package.
-    if name in ("ConfigError", "Scenario"):
-        from ctograph import config
+    if name in _LAZY:
+        import importlib
 
-        return getattr(config, name)
-    if name == "simulate":
-        from ctograph.loop import simulate
-
-        return simulate
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'ctograph' has no attribute {name!r}")

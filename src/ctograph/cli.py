@@ -48,7 +48,6 @@ _SCENARIO_OPTIONS = {
     "update": "update",
     "u_turns": "u_turns",
     "graph": "graph",
-    "algorithm": "algorithm",
 }
 
 
@@ -59,31 +58,6 @@ def _h(field: str, text: str) -> str:
     return f"{text} [default: {getattr(Scenario, field)!s}]"
 
 
-def parse_params(items: list[str] | None) -> dict[str, str]:
-    """``["name=value", ...]`` -> dict; ConfigError on a malformed item."""
-    out = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise ConfigError(f"--param {item!r}: must be name=value")
-        out[name.strip().replace("-", "_")] = value.strip()
-    return out
-
-
-def build_scenario(config: Path | None, overrides: dict, params: dict):
-    """Scenario from defaults < config file < command-line options, validated once."""
-    from ctograph.config import Scenario
-
-    base = Scenario.from_toml(config).to_dict() if config is not None else {}
-    given = {field: v for field, v in overrides.items() if v is not None}
-    if "algorithm" in given and given["algorithm"] != base.get("algorithm", given["algorithm"]):
-        base["params"] = {}  # another controller: the file's parameters do not apply
-    merged = {**base, **given}
-    if params:
-        merged["params"] = {**merged.get("params", {}), **params}
-    return Scenario.from_dict(merged, source="options")
-
-
 @app.command()
 def run(
     algorithm: Annotated[
@@ -91,7 +65,7 @@ def run(
         typer.Option(
             "--algorithm",
             "-a",
-            help=_h("algorithm", "Controller name (see `ctograph controllers`)."),
+            help="Controller name (see `ctograph controllers`). [default: hchp]",
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Random seed, integer >= 0; fixes the run.")] = 0,
@@ -164,7 +138,9 @@ def run(
     ] = None,
     config: Annotated[
         Path | None,
-        typer.Option(help="Scenario TOML file (keys: scenario field names, [params] table)."),
+        typer.Option(
+            help="Run TOML file: scenario field names, and a [controller] table (name, parameters)."
+        ),
     ] = None,
     save: Annotated[
         Path | None, typer.Option(help="Write the run's trajectories to this .npz file.")
@@ -183,12 +159,13 @@ def run(
     ] = False,
 ) -> None:
     """Run one simulation and print rho and ANOT."""
-    from ctograph.loop import simulate
+    from ctograph.runconfig import build_run, parse_params
+    from ctograph.simulation import simulate
     from ctograph.world import World
 
     options = dict(locals())
     overrides = {field: options[name] for name, field in _SCENARIO_OPTIONS.items()}
-    scenario = build_scenario(config, overrides, parse_params(param))
+    scenario, spec = build_run(config, overrides, algorithm, parse_params(param))
     if seed < 0:
         raise ConfigError(f"seed={seed}: must be an integer >= 0")
     if snapshot_step is not None and not 0 <= snapshot_step < scenario.n_steps:
@@ -200,7 +177,7 @@ def run(
     for note in world.graph.notes:
         typer.echo(f"graph: {note}", err=True)
     record = save is not None or snapshot is not None
-    result = simulate(scenario, seed=seed, record=record, backend=backend, world=world)
+    result = simulate(scenario, spec, seed, record=record, backend=backend, world=world)
     if save is not None:
         from ctograph.export import save_npz
 
@@ -215,7 +192,7 @@ def run(
     typer.echo(f"rho  = {result.rho:.4f}")
     typer.echo(f"ANOT = {result.anot:.3f} of M = {scenario.n_targets} targets")
     typer.echo(
-        f"{scenario.algorithm}, seed {seed}, {scenario.n_steps} steps, "
+        f"{spec.name}, seed {seed}, {scenario.n_steps} steps, "
         f"{result.n_plans} plans, {result.wall_seconds * 1e3:.1f} ms"
     )
     if save is not None:

@@ -1,9 +1,11 @@
-"""The one configuration object of a run: :class:`Scenario` (SPEC.md sections 1-5).
+"""The world of a run: :class:`Scenario` (docs/model.md §1-§5).
 
-A Scenario holds every parameter of the model with SPEC.md's defaults, the
-controller's name and its parameters. It is validated once, on construction;
-everything downstream assumes a valid Scenario. A run is fixed by
-``(scenario, seed)``.
+A Scenario holds every parameter of the world with the model's defaults: the
+field, the road graph, the observers and targets, the sensor, the update
+schedule and the length of the run. It says nothing about the controller,
+which is a value of its own (:class:`ctograph.ControllerSpec`). It is
+validated once, on construction; everything downstream assumes a valid
+Scenario. A run is fixed by ``(scenario, controller, seed)``.
 """
 
 from __future__ import annotations
@@ -12,52 +14,50 @@ import dataclasses
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ctograph.constraints import Boolean, ConfigError, Interval, Options, check
 
-__all__ = ["ConfigError", "Scenario", "ALIASES", "DEFAULT_ALGORITHM"]
-
-DEFAULT_ALGORITHM = "hchp"
+__all__ = ["ConfigError", "Scenario", "ALIASES"]
 
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
 
 _CONSTRAINTS = {
-    "width": (Interval(float, 0.0, low_open=True), "W, field units, SPEC.md 1"),
-    "height": (Interval(float, 0.0, low_open=True), "H, field units, SPEC.md 1"),
-    "n_observers": (Interval(int, 1), "N, SPEC.md 3"),
-    "n_targets": (Interval(int, 1), "M, SPEC.md 2"),
-    "n_vertices": (Interval(int, 3), "vertices of the delaunay graph, SPEC.md 1"),
-    "sensor_range": (Interval(float, 0.0, low_open=True), "SR, field units, SPEC.md 3"),
-    "target_speed": (Interval(float, 0.0), "RV, field units per step, SPEC.md 2"),
+    "width": (Interval(float, 0.0, low_open=True), "W, field units, model §1"),
+    "height": (Interval(float, 0.0, low_open=True), "H, field units, model §1"),
+    "n_observers": (Interval(int, 1), "N, model §3"),
+    "n_targets": (Interval(int, 1), "M, model §2"),
+    "n_vertices": (Interval(int, 3), "vertices of the delaunay graph, model §1"),
+    "sensor_range": (Interval(float, 0.0, low_open=True), "SR, field units, model §3"),
+    "target_speed": (Interval(float, 0.0), "RV, field units per step, model §2"),
     "observer_speed": (
         Interval(float, 0.0, low_open=True),
-        "observer maximum speed, field units per step, SPEC.md 3",
+        "observer maximum speed, field units per step, model §3",
     ),
-    "update_rate": (Interval(float, 0.0, 1.0, low_open=True), "UR, SPEC.md 4"),
-    "update": (Options(("periodic", "lossy")), "update mode, SPEC.md 4"),
-    "n_steps": (Interval(int, 1), "T, steps, SPEC.md 5"),
-    "u_turns": (Boolean(), "whether targets may turn back at a vertex, SPEC.md 2"),
+    "update_rate": (Interval(float, 0.0, 1.0, low_open=True), "UR, model §4"),
+    "update": (Options(("periodic", "lossy")), "update mode, model §4"),
+    "n_steps": (Interval(int, 1), "T, steps, model §5"),
+    "u_turns": (Boolean(), "whether targets may turn back at a vertex, model §2"),
 }
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """Every parameter of one simulation (SPEC.md's letters in brackets).
+    """Every parameter of the world of one simulation (docs/model.md's letters).
 
     Parameters
     ----------
     width, height : float, default 150.0
-        Field size W x H, field units (SPEC.md 1).
+        Field size W x H, field units (model §1).
     n_observers : int, default 12
-        Number of observers N (SPEC.md 3).
+        Number of observers N (model §3).
     n_targets : int, default 24
-        Number of targets M (SPEC.md 2).
+        Number of targets M (model §2).
     n_vertices : int, default 40
-        Vertices of the ``delaunay`` road graph (SPEC.md 1); ignored for a file.
+        Vertices of the ``delaunay`` road graph (model §1); ignored for a file.
     graph : str, default "delaunay"
         ``"delaunay"`` or the path of a GraphML file whose nodes carry ``x``/``y``.
     sensor_range : float, default 15.0
@@ -70,15 +70,11 @@ class Scenario:
         UR in (0, 1]: periodic updates every ``round(1 / UR)`` steps, or the
         per-observer probability of receiving each command (lossy).
     update : {"periodic", "lossy"}, default "periodic"
-        How commands reach the observers (SPEC.md 4).
+        How commands reach the observers (model §4).
     n_steps : int, default 1500
         T, number of simulated steps.
     u_turns : bool, default True
         Whether a target may pick the vertex it came from (degree > 1).
-    algorithm : str, default "hchp"
-        Registered controller name (``ctograph.controllers.available()``).
-    params : dict, default {}
-        Controller parameters overriding the controller's defaults.
     """
 
     width: float = 150.0
@@ -94,8 +90,6 @@ class Scenario:
     update: str = "periodic"
     n_steps: int = 1500
     u_turns: bool = True
-    algorithm: str = DEFAULT_ALGORITHM
-    params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
         for name, (constraint, note) in _CONSTRAINTS.items():
@@ -110,34 +104,22 @@ class Scenario:
                 f"graph={graph!r}: no such file (must be 'delaunay' or an existing GraphML file)"
             )
         object.__setattr__(self, "graph", graph)
-        from ctograph.controllers import resolve_params
-
-        if not isinstance(self.params, dict):
-            raise ConfigError(f"params={self.params!r}: must be a table of controller parameters")
-        algorithm, params = resolve_params(self.algorithm, self.params)
-        object.__setattr__(self, "algorithm", algorithm)
-        object.__setattr__(self, "params", params)
 
     # ----------------------------------------------------------------- derived
     @property
     def period(self) -> int:
-        """P = round(1 / UR), steps between periodic updates (halves round up)."""
+        """P = round(1 / UR), steps between periodic updates (halves round up; model §4)."""
         return max(1, math.floor(1.0 / self.update_rate + 0.5))
 
     # ------------------------------------------------------------ conversions
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (validated again)."""
         changes = {ALIASES.get(k, k): v for k, v in changes.items()}
-        if "algorithm" in changes and "params" not in changes:
-            if changes["algorithm"] != self.algorithm:
-                changes["params"] = {}
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict of every field."""
-        d = dataclasses.asdict(self)
-        d["params"] = dict(self.params)
-        return d
+        return dataclasses.asdict(self)
 
     def to_json(self) -> str:
         """Canonical JSON (sorted keys): the basis of run keys."""
@@ -160,7 +142,7 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path) -> Scenario:
-        """Read a scenario file: TOML whose keys are field names, ``[params]`` a table."""
+        """Read a scenario file: TOML whose keys are field names."""
         path = Path(path)
         try:
             text = path.read_text()

@@ -1,4 +1,4 @@
-"""The road graph (SPEC.md section 1), stored as flat arrays.
+"""The road graph (docs/model.md §1), stored as flat arrays.
 
 A :class:`RoadGraph` is undirected, connected, with straight edges whose
 length is their Euclidean length. Adjacency is kept in CSR form so that the
@@ -10,10 +10,13 @@ sorted by vertex index, which fixes the meaning of "the k-th neighbour".
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from ctograph._kernels.state import Graph
 
 
 class GraphError(ValueError):
@@ -46,6 +49,11 @@ class RoadGraph:
     lengths: np.ndarray
     edges: np.ndarray
     notes: tuple[str, ...] = field(default=())
+
+    @functools.cached_property
+    def csr(self) -> Graph:
+        """The arrays the kernels walk, as one record ``Graph(xy, indptr, indices, lengths)``."""
+        return Graph(self.xy, self.indptr, self.indices, self.lengths)
 
     @property
     def n_vertices(self) -> int:

@@ -16,7 +16,9 @@ class RunResult:
     Attributes
     ----------
     scenario : Scenario
-        The configuration that was run (controller name and parameters included).
+        The world that was run.
+    controller : ControllerSpec
+        The controller and its parameters.
     seed : int
     counts : ndarray of shape (T,), int64
         count_t, targets observed after step t (SPEC.md 5).
@@ -29,7 +31,8 @@ class RunResult:
     n_plans : int
         Number of controller calls.
     backend : str
-        ``"compiled"`` (one compiled loop), ``"numba"`` or ``"numpy"`` (Python loop).
+        What ran the steps: ``"compiled"`` (the compiled loop), ``"numba"`` or
+        ``"numpy"`` (a Python loop over the compiled kernels or their NumPy twins).
     version : str
         ctograph version that produced it.
     graph : RoadGraph
@@ -41,6 +44,7 @@ class RunResult:
     """
 
     scenario: Any
+    controller: Any
     seed: int
     counts: np.ndarray
     anot: float
@@ -55,15 +59,16 @@ class RunResult:
 
     @property
     def algorithm(self) -> str:
-        return self.scenario.algorithm
+        """The controller's name."""
+        return self.controller.name
 
     def summary(self) -> dict[str, Any]:
         """Scalars and provenance as a JSON-able dict (no per-step arrays)."""
         return {
             "rho": self.rho,
             "anot": self.anot,
-            "algorithm": self.scenario.algorithm,
-            "params": dict(self.scenario.params),
+            "algorithm": self.controller.name,
+            "params": dict(self.controller.params),
             "seed": self.seed,
             "n_steps": int(self.counts.size),
             "n_plans": self.n_plans,
@@ -84,6 +89,6 @@ class RunResult:
 
     def __repr__(self) -> str:
         return (
-            f"RunResult(algorithm={self.scenario.algorithm!r}, seed={self.seed}, "
+            f"RunResult(algorithm={self.controller.name!r}, seed={self.seed}, "
             f"rho={self.rho:.4f}, anot={self.anot:.3f}, steps={self.counts.size})"
         )

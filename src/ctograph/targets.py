@@ -1,4 +1,4 @@
-"""Targets: ground vehicles moving along the road graph (SPEC.md section 2).
+"""Targets: ground vehicles moving along the road graph (docs/model.md §2).
 
 A target's state is the edge it is on, ``prev -> next`` (u -> v), and its
 offset s in [0, length) from ``prev``. Each step it advances exactly
@@ -11,53 +11,18 @@ needed. The k-th branch choice of target j uses the counter-based draw
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ctograph._kernels.random import uniform_np
+from ctograph._kernels.state import TargetState
 from ctograph._kernels.targets import advance_nb, positions_nb
 from ctograph.graph import RoadGraph
 
-
-@dataclass(eq=False)
-class TargetState:
-    """Edge states of M targets (structure of arrays, mutated in place by ``advance``).
-
-    Attributes
-    ----------
-    prev, next : ndarray of shape (M,), int64
-        From-vertex u and to-vertex v of each target's current edge.
-    offset : ndarray of shape (M,), float64
-        Distance from u along u->v, in [0, length), field units.
-    length : ndarray of shape (M,), float64
-        Length of the current edge, field units.
-    decisions : ndarray of shape (M,), int64
-        Branch choices made so far by each target.
-    """
-
-    prev: np.ndarray
-    next: np.ndarray
-    offset: np.ndarray
-    length: np.ndarray
-    decisions: np.ndarray
-
-    @property
-    def n_targets(self) -> int:
-        return int(self.prev.shape[0])
-
-    def copy(self) -> TargetState:
-        return TargetState(
-            self.prev.copy(),
-            self.next.copy(),
-            self.offset.copy(),
-            self.length.copy(),
-            self.decisions.copy(),
-        )
+__all__ = ["TargetState", "advance", "advance_np", "place", "positions", "positions_np"]
 
 
 def place(graph: RoadGraph, n_targets: int, rng: np.random.Generator) -> TargetState:
-    """Start positions: uniform on the graph (SPEC.md section 2).
+    """Start positions: uniform on the graph (docs/model.md §2).
 
     Edge with probability proportional to its length, offset uniform along it,
     direction uniform.
@@ -76,7 +41,10 @@ def place(graph: RoadGraph, n_targets: int, rng: np.random.Generator) -> TargetS
 
 
 def advance_np(graph: RoadGraph, state: TargetState, speed: float, u_turns: bool, key: int):
-    """Readable NumPy twin of the compiled kernel; updates ``state`` in place."""
+    """Readable NumPy twin of ``_kernels.targets.advance_nb``; updates ``state`` in place.
+
+    ``graph`` is a :class:`RoadGraph` or its kernel record ``Graph``.
+    """
     indptr, indices, lengths = graph.indptr, graph.indices, graph.lengths
     remaining = np.full(state.n_targets, float(speed))
     passing = state.offset + remaining >= state.length
@@ -100,7 +68,7 @@ def advance_np(graph: RoadGraph, state: TargetState, speed: float, u_turns: bool
         state.length[j] = lengths[slot]
         state.offset[j] = 0.0
         passing[j] = remaining[j] >= state.length[j]
-    state.offset += remaining
+    state.offset[:] += remaining
 
 
 def _rank(indices, start, vertex):
@@ -123,19 +91,7 @@ def advance(
 ):
     """Advance every target one step of length ``speed``, in place."""
     if backend == "numba":
-        advance_nb(
-            graph.indptr,
-            graph.indices,
-            graph.lengths,
-            state.prev,
-            state.next,
-            state.offset,
-            state.length,
-            state.decisions,
-            float(speed),
-            bool(u_turns),
-            np.uint64(key),
-        )
+        advance_nb(graph.csr, state, float(speed), bool(u_turns), np.uint64(key))
     elif backend == "numpy":
         advance_np(graph, state, speed, u_turns, key)
     else:
@@ -155,5 +111,5 @@ def positions(graph: RoadGraph, state: TargetState, backend: str = "numba") -> n
     if backend == "numpy":
         return positions_np(graph, state)
     out = np.empty((state.n_targets, 2))
-    positions_nb(graph.xy, state.prev, state.next, state.offset, state.length, out)
+    positions_nb(graph.xy, state, out)
     return out

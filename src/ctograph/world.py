@@ -1,4 +1,4 @@
-"""A World: a Scenario and a seed made concrete (SPEC.md sections 1-3 and 7).
+"""A World: a Scenario and a seed made concrete (docs/model.md §1-§3 and §7).
 
 The world holds the road graph, the initial observer and target states and
 the random streams. It does not depend on the controller, so every

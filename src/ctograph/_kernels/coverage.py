@@ -23,6 +23,7 @@ references of the grid (:func:`grid_np`, :func:`count_grid_np`) sit at the end.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -255,27 +256,59 @@ def max_cells_nb(n_observers, n_points):
     return 4 * (n_observers + n_points) + 64
 
 
+class Counter(NamedTuple):
+    """A coverage strategy with its scratch, made once per run by :func:`counter_nb`."""
+
+    strategy: int  #: SCAN, SPLIT or GRID
+    inv: float  #: grid: 1 / cell side, per field unit
+    nx: int  #: grid: cells along x
+    ny: int  #: grid: cells along y
+    start: np.ndarray  #: grid: (nx * ny + 1,) int64, first observer of each cell
+    ox: np.ndarray  #: (N,) float64, observer x (in cell order for the grid)
+    oy: np.ndarray  #: (N,) float64, observer y
+    cell: np.ndarray  #: grid: (N,) int64, each observer's cell
+
+
+@jit
+def counter_nb(n_observers, n_points, width, height, sensor_range):
+    """The strategy :func:`strategy_nb` picks for (N, M), with its scratch allocated."""
+    strategy = strategy_nb(n_observers, n_points)
+    if strategy == GRID:
+        inv, nx, ny = grid_shape_nb(
+            width, height, sensor_range, max_cells_nb(n_observers, n_points)
+        )
+    else:
+        inv, nx, ny = 1.0, np.int64(1), np.int64(1)
+    return Counter(
+        strategy,
+        inv,
+        nx,
+        ny,
+        np.empty(nx * ny + 1, dtype=np.int64),
+        np.empty(n_observers),
+        np.empty(n_observers),
+        np.empty(n_observers, dtype=np.int64),
+    )
+
+
+@jit
+def count_with_nb(counter, observers, points, sensor_range):
+    """:func:`count_nb` by the counter's strategy (the same count, faster)."""
+    c = counter
+    if c.strategy == SPLIT:
+        split_nb(observers, c.ox, c.oy)
+        return count_split_nb(c.ox, c.oy, points, sensor_range)
+    if c.strategy == GRID:
+        grid_build_nb(observers, c.inv, c.nx, c.ny, c.start, c.ox, c.oy, c.cell)
+        return count_grid_nb(points, sensor_range, c.inv, c.nx, c.ny, c.start, c.ox, c.oy)
+    return count_nb(observers, points, sensor_range)
+
+
 @jit
 def count_auto_nb(observers, points, sensor_range, width, height):
     """:func:`count_nb` by the strategy :func:`strategy_nb` picks (same count), allocating."""
-    n_obs = observers.shape[0]
-    kind = strategy_nb(n_obs, points.shape[0])
-    if kind == SPLIT:
-        ox = np.empty(n_obs)
-        oy = np.empty(n_obs)
-        split_nb(observers, ox, oy)
-        return count_split_nb(ox, oy, points, sensor_range)
-    if kind == GRID:
-        inv, nx, ny = grid_shape_nb(
-            width, height, sensor_range, max_cells_nb(n_obs, points.shape[0])
-        )
-        start = np.empty(nx * ny + 1, dtype=np.int64)
-        gx = np.empty(n_obs)
-        gy = np.empty(n_obs)
-        cell = np.empty(n_obs, dtype=np.int64)
-        grid_build_nb(observers, inv, nx, ny, start, gx, gy, cell)
-        return count_grid_nb(points, sensor_range, inv, nx, ny, start, gx, gy)
-    return count_nb(observers, points, sensor_range)
+    counter = counter_nb(observers.shape[0], points.shape[0], width, height, sensor_range)
+    return count_with_nb(counter, observers, points, sensor_range)
 
 
 # --------------------------------------------------------------------------------------

@@ -66,12 +66,12 @@ Steps of one call:
    o_k|)``, uncovered(c) the weight of not yet covered points within SR of c
    at any block; those points then count as covered.
 
-The parameter vector (built by ``GreedyPredictive.kernel_params``) holds the
-``P_*`` entries below, then from ``HEADER`` on the S blocks' steps, their S
-weights and the W windows' aim blocks. No random numbers are drawn.
+The parameters are a :class:`GreedyParams` record (built by
+``GreedyPredictive.params_record``). No random numbers are drawn.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -95,31 +95,34 @@ SEEK = 2
 CENTROID = 0
 LIKELY = 1
 
-# entries of the parameter vector
-P_BLOCKS = 0  # S, number of sample blocks, >= 1
-P_MAX_PATHS = 1  # predicted points kept per target and block, >= 1
-P_SPEED = 2  # observer speed v, field units per step
-P_STAY = 3  # 1: staying is a move
-P_TRAVEL = 4  # 1: score along the flight; 0: as if at the first destination at once
-P_PAIRS = 5  # 1: pair anchors and midpoints
-P_SWEEPS = 6  # one-observer local search sweeps, >= 0
-P_IDLE = 7  # KEEP, STAY or SEEK
-P_TOP = 8  # fixed points per target and candidate block, >= 1
-P_TIMES = 9  # candidate blocks for fixed points, spread evenly (0: all)
-P_HORIZON = 10  # H, steps (the distance scale of SEEK)
-P_PERIOD = 11  # P, update period, steps, >= 1
-P_WINDOWS = 12  # W, update windows the tracking moves plan, >= 1
-P_ANCHOR = 13  # CENTROID or LIKELY
-P_TRACK = 14  # 1: tracking moves
-P_STATIC = 15  # 1: fixed-point moves
-P_COMMIT = 16  # bonus of a move that keeps to the current destination, target-steps
-P_KEEP = 17  # "keeps to" radius, fraction of SR
-P_REACH = 18  # moves only to first destinations within reach * (v step_last + SR) (0: any)
-P_PARTNERS = 19  # pair anchors per target, nearest first (0: all within 2 SR)
-P_MAX_MOVES = 20  # tracking and fixed-point moves per observer, nearest first (0: all)
-P_SWAPS = 21  # two-observer swap sweeps, >= 0
-#: Entries of the parameter vector before the sample schedule.
-HEADER = 24
+
+class GreedyParams(NamedTuple):
+    """Parameters of ``greedy-predictive`` (built by ``GreedyPredictive.params_record``)."""
+
+    max_paths: int  #: predicted points kept per target and block, >= 1
+    speed: float  #: observer speed v, field units per step
+    stay: bool  #: staying is a move
+    travel: bool  #: score along the flight (else as if at the first destination at once)
+    pairs: bool  #: pair anchors and midpoints
+    local_sweeps: int  #: one-observer local search sweeps, >= 0
+    idle: int  #: KEEP, STAY or SEEK
+    n_top: int  #: fixed points per target and candidate block, >= 1
+    candidate_times: int  #: candidate blocks for fixed points, spread evenly (0: all)
+    horizon: float  #: H, steps (the distance scale of SEEK)
+    period: int  #: P, update period, steps, >= 1
+    anchor: int  #: CENTROID or LIKELY
+    track: bool  #: tracking moves
+    static: bool  #: fixed-point moves
+    commit: float  #: bonus of a move that keeps to the current destination, target-steps
+    keep_radius: float  #: "keeps to" radius, fraction of SR
+    reach: float  #: moves only to first destinations within reach * (v step_last + SR) (0: any)
+    max_partners: int  #: pair anchors per target, nearest first (0: all within 2 SR)
+    max_moves: int  #: tracking and fixed-point moves per observer, nearest first (0: all)
+    swap_sweeps: int  #: two-observer swap sweeps, >= 0
+    steps: np.ndarray  #: (S,) int64, the step each sample block stands for, increasing
+    weights: np.ndarray  #: (S,) int64, each block's integer weight
+    window_blocks: np.ndarray  #: (W,) int64, the block each update window aims at
+
 
 #: Small per-move helpers are inlined into their callers.
 inline = njit(inline="always", **JIT_OPTIONS)
@@ -771,8 +774,7 @@ def plan_points_nb(
 
     Parameters
     ----------
-    params : ndarray of float64
-        As in the module docstring.
+    params : GreedyParams
     observers, destinations : ndarray of shape (N, 2), float64
         Observer positions and current destinations, field units.
     px, py : ndarray of shape (P,), float64
@@ -795,13 +797,11 @@ def plan_points_nb(
     out : ndarray of shape (N, 2), float64
         Written.
     """
-    speed = params[P_SPEED]
-    pairs = params[P_PAIRS] != 0.0
-    idle_rule = np.int64(params[P_IDLE])
-    n_windows = np.int64(params[P_WINDOWS])
-    window_blocks = np.empty(n_windows, dtype=np.int64)
-    for w in range(n_windows):
-        window_blocks[w] = np.int64(params[HEADER + 2 * n_blocks + w])
+    speed = params.speed
+    pairs = params.pairs
+    idle_rule = params.idle
+    window_blocks = params.window_blocks
+    n_windows = window_blocks.shape[0]
     n_obs = observers.shape[0]
     n_points = px.shape[0]
     m = n_targets
@@ -816,33 +816,33 @@ def plan_points_nb(
     cx = np.empty(max(1, n_max))
     cy = np.empty(max(1, n_max))
     n_fixed = fixed_points_nb(
-        px, py, pb, pj, pr, n_points, n_blocks, m, np.int64(params[P_TOP]),
-        np.int64(params[P_TIMES]), pairs, r2, cx, cy,
+        px, py, pb, pj, pr, n_points, n_blocks, m, params.n_top, params.candidate_times, pairs,
+        r2, cx, cy,
     )  # fmt: skip
     first = np.empty((m * (m + 1)) // 2, dtype=np.int64)
     second = np.empty((m * (m + 1)) // 2, dtype=np.int64)
     n_anchor = 0
-    if params[P_TRACK] != 0.0:
+    if params.track:
         n_anchor = anchors_nb(
-            ax, ay, m, window_blocks[0], pairs, r2, np.int64(params[P_PARTNERS]), first, second
+            ax, ay, m, window_blocks[0], pairs, r2, params.max_partners, first, second
         )  # fmt: skip
-    keep = params[P_KEEP] * sensor_range
-    commit = np.int64(math.floor(params[P_COMMIT] * QUANT * WEIGHT_QUANT + 0.5))
-    reach = params[P_REACH] * (speed * steps[n_blocks - 1] + sensor_range)
-    reach2 = reach * reach if params[P_REACH] > 0.0 else np.inf
+    keep = params.keep_radius * sensor_range
+    commit = np.int64(math.floor(params.commit * QUANT * WEIGHT_QUANT + 0.5))
+    reach = params.reach * (speed * steps[n_blocks - 1] + sensor_range)
+    reach2 = reach * reach if params.reach > 0.0 else np.inf
 
     mstart, mpts, valid, bonus = covers_nb(
         observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
-        params[P_STATIC] != 0.0, params[P_STAY] != 0.0, params[P_TRAVEL] != 0.0, speed,
-        np.int64(params[P_PERIOD]), window_blocks, steps, n_blocks, m, px, py, r2, cell, nx, ny,
-        start, order, keep * keep, commit, reach2, np.int64(params[P_MAX_MOVES]),
+        params.static, params.stay, params.travel, speed, params.period, window_blocks, steps,
+        n_blocks, m, px, py, r2, cell, nx, ny, start, order, keep * keep, commit, reach2,
+        params.max_moves,
     )  # fmt: skip
     width_moves = n_anchor + n_fixed + 2
     chosen = np.empty(n_obs, dtype=np.int64)
     greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, chosen)
     count = local_search_nb(
         mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, n_anchor + n_fixed,
-        np.int64(params[P_SWEEPS]), np.int64(params[P_SWAPS]), chosen,
+        params.local_sweeps, params.swap_sweeps, chosen,
     )  # fmt: skip
 
     idle = np.zeros(n_obs, dtype=np.bool_)
@@ -866,28 +866,24 @@ def plan_points_nb(
             out[k, 1] = gy[0]
     if idle_rule == SEEK:
         seek_nb(
-            observers, idle, cx, cy, n_fixed, n_blocks, params[P_HORIZON], px, py, pw, count,
+            observers, idle, cx, cy, n_fixed, n_blocks, params.horizon, px, py, pw, count,
             r2, cell, nx, ny, start, order, out,
         )  # fmt: skip
 
 
 @jit
-def plan_greedy_nb(
-    params, observers, destinations, tprev, tnext, toffset, tlength, xy, indptr, indices, lengths,
-    width, height, sensor_range, target_speed, u_turns, out,
-):  # fmt: skip
+def plan_greedy_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``greedy-predictive``; writes the (N, 2) destinations into ``out``.
 
-    Arguments as in ``_kernels.dispatch.plan_nb``; ``params`` as in the module docstring.
+    Arguments as every planner's (``_kernels.planner``); ``params`` a
+    :class:`GreedyParams`. Scratch is allocated per call (``work`` is unused).
     """
-    n_blocks = np.int64(params[P_BLOCKS])
-    max_paths = np.int64(params[P_MAX_PATHS])
-    steps = np.empty(n_blocks, dtype=np.int64)
-    weights = np.empty(n_blocks, dtype=np.int64)
-    for b in range(n_blocks):
-        steps[b] = np.int64(params[HEADER + b])
-        weights[b] = np.int64(params[HEADER + n_blocks + b])
-    m = tprev.shape[0]
+    steps = params.steps
+    weights = params.weights
+    n_blocks = steps.shape[0]
+    max_paths = params.max_paths
+    tg = state.targets
+    m = tg.prev.shape[0]
     cap = n_blocks * m * max_paths
     px = np.empty(cap)
     py = np.empty(cap)
@@ -898,11 +894,11 @@ def plan_greedy_nb(
     ax = np.empty(n_blocks * m)
     ay = np.empty(n_blocks * m)
     n = collect_points_nb(
-        xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, target_speed, u_turns,
-        steps, weights, n_blocks, max_paths, np.int64(params[P_ANCHOR]), px, py, pw, pb, pj, pr,
-        ax, ay,
+        graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next, tg.offset,
+        tg.length, rules.target_speed, rules.u_turns, steps, weights, n_blocks, max_paths,
+        params.anchor, px, py, pw, pb, pj, pr, ax, ay,
     )  # fmt: skip
     plan_points_nb(
-        params, observers, destinations, px[:n], py[:n], pw[:n], pb[:n], pj[:n], pr[:n], ax, ay,
-        n_blocks, steps, m, width, height, sensor_range, out,
+        params, state.observers, state.destinations, px[:n], py[:n], pw[:n], pb[:n], pj[:n],
+        pr[:n], ax, ay, n_blocks, steps, m, rules.width, rules.height, rules.sensor_range, out,
     )  # fmt: skip

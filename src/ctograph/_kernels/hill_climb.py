@@ -1,4 +1,4 @@
-"""Compiled hill climbing planners ``hc``, ``hch``, ``hchp`` (SPEC.md section 6).
+"""Compiled hill climbing planners ``hc``, ``hch``, ``hchp`` (docs/model.md §6.5-§6.7).
 
 Twin of :func:`ctograph.controllers.hill_climb.plan_hill_climb_np`. One
 planning call draws the candidates (:func:`perturb_nb`), gets the target
@@ -6,22 +6,15 @@ points to score against (the current positions, or for ``hchp`` the exact
 graph prediction ``horizon`` steps ahead), and lets
 :func:`ctograph._kernels.score.select_nb` pick one.
 
-The parameter vector (built by ``HillClimb.kernel_params``) is::
-
-    params[0]  variant: 0 = hc, 1 = hch, 2 = hchp
-    params[1]  n_candidates, >= 1
-    params[2]  delta, field units, > 0
-    params[3]  perturb: 0 = joint (all observers), 1 = single (observer i mod N)
-    params[4]  origin: 0 = current positions, 1 = current destinations
-    params[5]  horizon h, steps, >= 0 (already resolved if it was "the update period")
-    params[6]  max_paths, >= 1
+The parameters are a :class:`HillClimbParams` record (built by
+``HillClimb.params_record``).
 
 Random draws: coordinate d of observer k in candidate i is perturbed by
 ``delta * (2 u - 1)`` with ``u = uniform(key, call, 2 N i + 2 k + d)``; with
 ``perturb = single`` only observer ``i mod N`` is perturbed, by the same draw.
 """
 
-import numpy as np
+from typing import NamedTuple
 
 from ctograph._kernels import jit
 from ctograph._kernels.prediction import predict_packed_nb
@@ -31,6 +24,18 @@ from ctograph._kernels.score import select_nb, select_workspace
 HC = 0
 HCH = 1
 HCHP = 2
+
+
+class HillClimbParams(NamedTuple):
+    """Parameters of ``hc``, ``hch`` and ``hchp``."""
+
+    variant: int  #: HC, HCH or HCHP
+    n_candidates: int  #: C, candidates per update, >= 1
+    delta: float  #: perturbation half-width per coordinate, field units, > 0
+    single: bool  #: perturb one observer (i mod N) per candidate, not all
+    from_destinations: bool  #: perturb the current destinations, not the positions
+    horizon: int  #: h, steps, >= 0 (already resolved if it was "the update period")
+    max_paths: int  #: cap on predicted points per target, >= 1
 
 
 def n_points(variant, n_targets, horizon, max_paths):
@@ -91,21 +96,28 @@ def perturb_nb(base, n_candidates, delta, single, key, call, width, height, out)
 
 
 @jit
-def plan_hill_climb_nb(params, call, key, observers, destinations, targets, tprev, tnext, toffset,
-                       tlength, xy, indptr, indices, lengths, width, height, sensor_range,
-                       target_speed, u_turns, work_f, work_i, out):  # fmt: skip
+def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``hc``/``hch``/``hchp``; writes the (N, 2) destinations into ``out``.
 
-    Arguments as in ``_kernels.dispatch.plan_nb``; ``params`` as in the module
-    docstring; ``work_f``/``work_i`` at least :func:`workspace` long.
+    Arguments as every planner's (``_kernels.planner``); ``params`` a
+    :class:`HillClimbParams`, ``work`` at least :func:`workspace` long.
     """
-    variant = np.int64(params[0])
-    n_cand = np.int64(params[1])
-    delta = params[2]
-    single = params[3] != 0.0
-    from_destinations = params[4] != 0.0
-    horizon = params[5]
-    max_paths = np.int64(params[6])
+    variant = params.variant
+    n_cand = params.n_candidates
+    delta = params.delta
+    single = params.single
+    from_destinations = params.from_destinations
+    horizon = params.horizon
+    max_paths = params.max_paths
+    observers = state.observers
+    destinations = state.destinations
+    targets = state.target_xy
+    tg = state.targets
+    width = rules.width
+    height = rules.height
+    sensor_range = rules.sensor_range
+    work_f = work.f
+    work_i = work.i
     n_obs = observers.shape[0]
     n_tgt = targets.shape[0]
     base = destinations if from_destinations else observers
@@ -116,15 +128,15 @@ def plan_hill_climb_nb(params, call, key, observers, destinations, targets, tpre
 
     counts = work_i[0:n_tgt]
     first = work_i[n_tgt : 2 * n_tgt]
-    distance = target_speed * horizon
-    if variant == HCHP and horizon > 0.0:
+    distance = rules.target_speed * horizon
+    if variant == HCHP and horizon > 0:
         reserved = n_tgt * max_paths
         pts = work_f[end : end + 2 * reserved].reshape((reserved, 2))
         weights = work_f[end + 2 * reserved : end + 3 * reserved]
         if distance > 0.0:
             rows = predict_packed_nb(
-                xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance, u_turns,
-                max_paths, pts, weights, first, counts,
+                graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next, tg.offset,
+                tg.length, distance, rules.u_turns, max_paths, pts, weights, first, counts,
             )  # fmt: skip
             unit = False
         else:  # targets do not move: the prediction is where they are

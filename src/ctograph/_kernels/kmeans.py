@@ -1,12 +1,21 @@
 """Compiled k-means planners ``kmeans`` and ``kmeans-mason`` (SPEC.md section 6).
 
-Twin of :func:`ctograph.controllers.kmeans.plan_kmeans_np`. The parameter
-vector (built by ``KMeans.kernel_params``) is ``[alpha, max_iter]``.
+Twin of :func:`ctograph.controllers.kmeans.plan_kmeans_np`; parameters in
+:class:`KMeansParams` (built by ``KMeans.params_record``).
 """
+
+from typing import NamedTuple
 
 import numpy as np
 
 from ctograph._kernels import jit
+
+
+class KMeansParams(NamedTuple):
+    """Parameters of ``kmeans`` and ``kmeans-mason``."""
+
+    alpha: float  #: step toward the cluster centre, in (0, 1]
+    max_iter: int  #: maximum Lloyd iterations, >= 1
 
 
 def workspace(n_observers, n_targets):
@@ -85,28 +94,23 @@ def lloyd_nb(points, centres, max_iter, labels, sums, counts):
 
 
 @jit
-def plan_kmeans_nb(params, observers, destinations, targets, work_f, work_i, out):
+def plan_kmeans_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``kmeans``/``kmeans-mason``; writes (N, 2) destinations into ``out``.
 
     Centres start at the observers' positions; observer k's new destination
     is ``(1 - alpha) * destination_k + alpha * centre_k``, or its current
     destination if cluster k is empty.
 
-    Parameters
-    ----------
-    params : ndarray of shape (2,), float64
-        ``[alpha, max_iter]``.
-    observers, destinations : ndarray of shape (N, 2), float64
-        Observer positions and the destinations they hold, field units.
-    targets : ndarray of shape (M, 2), float64
-        Target positions, field units.
-    work_f, work_i : ndarray
-        Scratch, at least :func:`workspace` long.
-    out : ndarray of shape (N, 2), float64
-        Written.
+    Arguments as every planner's (``_kernels.planner``); ``params`` a
+    :class:`KMeansParams`, ``work`` at least :func:`workspace` long. Uses the
+    observers' positions and destinations and the targets' positions.
     """
-    alpha = params[0]
-    max_iter = np.int64(params[1])
+    alpha = params.alpha
+    observers = state.observers
+    destinations = state.destinations
+    targets = state.target_xy
+    work_f = work.f
+    work_i = work.i
     n = observers.shape[0]
     m = targets.shape[0]
     centres = work_f[0 : 2 * n].reshape((n, 2))
@@ -116,7 +120,7 @@ def plan_kmeans_nb(params, observers, destinations, targets, work_f, work_i, out
     for k in range(n):
         centres[k, 0] = observers[k, 0]
         centres[k, 1] = observers[k, 1]
-    lloyd_nb(targets, centres, max_iter, labels, sums, counts)
+    lloyd_nb(targets, centres, params.max_iter, labels, sums, counts)
     for k in range(n):
         if counts[k] > 0:
             out[k, 0] = (1.0 - alpha) * destinations[k, 0] + alpha * centres[k, 0]

@@ -1,128 +1,112 @@
-"""The whole run as one compiled loop (SPEC.md section 5), for compiled controllers.
+"""One simulation step and a run of steps, compiled (docs/model.md §5).
 
-Per step: plan (on update steps), move the observers, then one pass over the
-targets that advances each and writes its position
-(``_kernels.targets.advance_positions_nb``), then count_t by the coverage
-strategy fit for (N, M) (``_kernels.coverage.strategy_nb``: a vectorised scan
-for small N, a uniform grid of cells >= SR for large N). Every strategy gives
-the same count, so the results are those of the step-by-step Python loop over
-the separate kernels (``ctograph.loop``, ``backend="numba"``), bit for bit.
-Scratch is allocated once per run, nothing per step.
+A step t: (1) on an update step the planner writes a plan, which is clipped
+to the field and taken by the observers that receive it (:func:`command_nb`);
+(2) observers move; (3) targets move and their positions are written in the
+same pass; (4) count_t is taken (:func:`physics_nb`).
+
+:func:`run_steps_nb` runs any number of steps of a compiled planner from the
+state it is given, so a whole run and a run stepped a few steps at a time go
+through the same code and give the same numbers, bit for bit. It is
+specialised per planner (by the type of its parameter record, see
+:mod:`ctograph._kernels.planner`): only the planner that runs is compiled.
 """
 
 import numpy as np
+from numba import njit
 
-from ctograph._kernels import jit
-from ctograph._kernels.coverage import (
-    GRID,
-    SPLIT,
-    count_grid_nb,
-    count_nb,
-    count_split_nb,
-    grid_build_nb,
-    grid_shape_nb,
-    max_cells_nb,
-    split_nb,
-    strategy_nb,
-)
-from ctograph._kernels.dispatch import plan_nb
+from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels.coverage import count_with_nb, counter_nb
 from ctograph._kernels.observers import clip_nb, move_nb
+from ctograph._kernels.planner import plan
 from ctograph._kernels.random import uniform_nb
-from ctograph._kernels.targets import advance_positions_nb, positions_nb
+from ctograph._kernels.state import COMMANDS, STEP
+from ctograph._kernels.targets import advance_positions_nb
 
 
 @jit
-def run_nb(
-    kind,
-    params,
-    xy,
-    indptr,
-    indices,
-    lengths,
-    observers,
-    destinations,
-    tprev,
-    tnext,
-    toffset,
-    tlength,
-    tdecisions,
-    width,
-    height,
-    sensor_range,
-    target_speed,
-    observer_speed,
-    u_turns,
-    n_steps,
-    period,
-    lossy,
-    update_rate,
-    branches_key,
-    losses_key,
-    controller_key,
-    work_f,
-    work_i,
-    counts,
-    record,
-    observer_track,
-    target_track,
-):
-    """Simulate ``n_steps`` steps in place; returns the number of planning calls.
+def is_update_nb(t, rules):
+    """Whether step ``t`` is an update step (docs/model.md §4)."""
+    return rules.lossy or t % rules.period == 0
 
-    State arrays (observers, destinations, target edge state) are updated in
-    place; ``counts`` (T,) receives count_t. If ``record``, ``observer_track``
-    ((T+1), N, 2) and ``target_track`` ((T+1), M, 2) receive the positions
-    (index 0 the start, index t+1 after step t).
 
-    Memory: O(N + M) scratch besides the arguments (the grid, when used, has
-    O(N + M) cells).
+@jit
+def command_nb(new, destinations, t, rules, losses_key):
+    """Clip the plan ``new`` (N, 2) to the field and give it to the observers that receive it.
+
+    Periodic updates reach every observer; lossy ones reach observer k at step
+    t when ``uniform(losses_key, t, k) < UR``. ``new`` is clipped in place.
     """
-    n_obs = observers.shape[0]
-    n_tgt = tprev.shape[0]
-    tx = np.empty((n_tgt, 2))
+    clip_nb(new, rules.width, rules.height)
+    for k in range(new.shape[0]):
+        if not rules.lossy or uniform_nb(losses_key, t, k) < rules.update_rate:
+            destinations[k, 0] = new[k, 0]
+            destinations[k, 1] = new[k, 1]
+
+
+@jit
+def physics_nb(state, graph, rules, branches_key, counter):
+    """Sub-steps 2-4 of a step: observers move, targets move, count_t is returned.
+
+    ``counter`` is a :class:`~ctograph._kernels.coverage.Counter`; every
+    strategy gives the same count.
+    """
+    move_nb(state.observers, state.destinations, rules.observer_speed)
+    advance_positions_nb(
+        graph, state.targets, rules.target_speed, rules.u_turns, branches_key, state.target_xy
+    )
+    state.clock[STEP] += 1
+    return count_with_nb(counter, state.observers, state.target_xy, rules.sensor_range)
+
+
+def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks):
+    """Run ``n_steps`` steps from ``state`` (updated in place) with the planner of ``params``.
+
+    ``counts[t]`` receives count_t for each step t run; with ``tracks.record``,
+    ``tracks.observers[t + 1]`` and ``tracks.targets[t + 1]`` the positions
+    after step t. Scratch beyond ``work`` is O(N + M), allocated once per call.
+    """
+    n_obs = state.observers.shape[0]
+    counter = counter_nb(
+        n_obs, state.target_xy.shape[0], rules.width, rules.height, rules.sensor_range
+    )
     new = np.empty((n_obs, 2))
-    strategy = strategy_nb(n_obs, n_tgt)
-    ox = np.empty(n_obs)
-    oy = np.empty(n_obs)
-    cell = np.empty(n_obs, dtype=np.int64)
-    if strategy == GRID:
-        inv, nx, ny = grid_shape_nb(width, height, sensor_range, max_cells_nb(n_obs, n_tgt))
-    else:
-        inv, nx, ny = 1.0, np.int64(1), np.int64(1)
-    start = np.empty(nx * ny + 1, dtype=np.int64)
-    positions_nb(xy, tprev, tnext, toffset, tlength, tx)
-    if record:
-        observer_track[0] = observers
-        target_track[0] = tx
-    calls = 0
-    for t in range(n_steps):
-        if lossy or t % period == 0:
-            plan_nb(
-                kind, params, calls, controller_key,
-                observers, destinations, tx, tprev, tnext, toffset, tlength,
-                xy, indptr, indices, lengths,
-                width, height, sensor_range, target_speed, u_turns,
-                work_f, work_i, new,
-            )  # fmt: skip
-            calls += 1
-            clip_nb(new, width, height)
-            for k in range(n_obs):
-                if not lossy or uniform_nb(losses_key, t, k) < update_rate:
-                    destinations[k, 0] = new[k, 0]
-                    destinations[k, 1] = new[k, 1]
-        move_nb(observers, destinations, observer_speed)
-        advance_positions_nb(
-            indptr, indices, lengths, xy, tprev, tnext, toffset, tlength, tdecisions,
-            target_speed, u_turns, branches_key, tx,
-        )  # fmt: skip
-        if strategy == SPLIT:
-            split_nb(observers, ox, oy)
-            counts[t] = count_split_nb(ox, oy, tx, sensor_range)
-        elif strategy == GRID:
-            grid_build_nb(observers, inv, nx, ny, start, ox, oy, cell)
-            counts[t] = count_grid_nb(tx, sensor_range, inv, nx, ny, start, ox, oy)
-        else:
-            counts[t] = count_nb(observers, tx, sensor_range)
-        if record:
-            observer_track[t + 1] = observers
-            target_track[t + 1] = tx
-    return calls
+    clock = state.clock
+    for _ in range(n_steps):
+        t = clock[STEP]
+        if is_update_nb(t, rules):
+            plan(params, work, clock[COMMANDS], keys.controller, state, graph, rules, new)
+            clock[COMMANDS] += 1
+            command_nb(new, state.destinations, t, rules, keys.losses)
+        counts[t] = physics_nb(state, graph, rules, keys.branches, counter)
+        if tracks.record:
+            tracks.observers[t + 1] = state.observers
+            tracks.targets[t + 1] = state.target_xy
+
+
+#: The run loop, cached on disk; for the planners of this package.
+run_steps_nb = jit(_run_steps)
+#: The same loop, compiled per process: for planners registered from outside this package,
+#: whose sources the cache's digest (``ctograph._kernels``) does not cover.
+run_steps_uncached_nb = njit(**{**JIT_OPTIONS, "cache": False})(_run_steps)
+
+
+@jit
+def command_step_nb(new, state, graph, rules, keys, counts, tracks):
+    """One step whose command ``new`` (N, 2) comes from outside instead of the planner.
+
+    Step ``t = state.clock[STEP]`` must be an update step; ``new`` is clipped in
+    place and counts as a command issued.
+    """
+    counter = counter_nb(
+        state.observers.shape[0], state.target_xy.shape[0], rules.width, rules.height,
+        rules.sensor_range,
+    )  # fmt: skip
+    clock = state.clock
+    t = clock[STEP]
+    clock[COMMANDS] += 1
+    command_nb(new, state.destinations, t, rules, keys.losses)
+    counts[t] = physics_nb(state, graph, rules, keys.branches, counter)
+    if tracks.record:
+        tracks.observers[t + 1] = state.observers
+        tracks.targets[t + 1] = state.target_xy

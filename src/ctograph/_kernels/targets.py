@@ -1,4 +1,8 @@
-"""Compiled target motion on the road graph (twin of ``targets.advance_np``)."""
+"""Compiled target motion on the road graph (docs/model.md §2; twin: ``targets.advance_np``).
+
+``graph`` is a :class:`~ctograph._kernels.state.Graph` and ``targets`` a
+:class:`~ctograph._kernels.state.TargetState`, updated in place.
+"""
 
 import numpy as np
 
@@ -28,22 +32,16 @@ def choose_next_nb(indptr, indices, prev, vertex, u_turns, u):
 
 
 @jit
-def advance_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed, u_turns, key):
-    """Move every target ``speed`` along the graph, in place (SPEC.md section 2).
+def advance_nb(graph, targets, speed, u_turns, key):
+    """Move every target ``speed`` along the graph, in place (docs/model.md §2).
 
     Parameters
     ----------
-    indptr, indices, lengths : ndarray
-        CSR road graph (see :class:`ctograph.graph.RoadGraph`).
-    prev, nxt : ndarray of shape (M,), int64
-        From-vertex u and to-vertex v of each target's edge; updated.
-    offset : ndarray of shape (M,), float64
-        Distance travelled from u along u->v, in [0, length); updated.
-    length : ndarray of shape (M,), float64
-        Length of each target's current edge; updated.
-    decisions : ndarray of shape (M,), int64
-        Number of branch choices each target has made so far; the k-th choice
-        of target j uses draw ``uniform(key, j, k)``. Updated.
+    graph : Graph
+        The CSR road graph.
+    targets : TargetState
+        Edge states; updated. The k-th branch choice of target j uses draw
+        ``uniform(key, j, k)``, k counted by ``targets.decisions``.
     speed : float
         RV, field units per step.
     u_turns : bool
@@ -51,39 +49,41 @@ def advance_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, s
     key : uint64
         The branch-choice stream key.
     """
-    for j in range(prev.shape[0]):
+    offset = targets.offset
+    length = targets.length
+    for j in range(offset.shape[0]):
         off = offset[j] + speed
         if off < length[j]:  # the common case: no vertex reached
             offset[j] = off
         else:
-            cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed,
-                     u_turns, key, j)  # fmt: skip
+            cross_nb(graph, targets, speed, u_turns, key, j)
 
 
 @jit
-def cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed, u_turns, key,
-             j):  # fmt: skip
+def cross_nb(graph, targets, speed, u_turns, key, j):
     """Move target ``j`` ``speed`` along the graph across one or more vertices, in place.
 
     Arguments as :func:`advance_nb`. Called only when the target reaches a
     vertex this step, so the per-target loops keep their common case free of calls.
     """
+    prev, nxt, offset, length, decisions = targets
     remaining = speed
     while offset[j] + remaining >= length[j]:
         remaining -= length[j] - offset[j]
         u = uniform_nb(key, j, decisions[j])
         decisions[j] += 1
-        slot = choose_next_nb(indptr, indices, prev[j], nxt[j], u_turns, u)
+        slot = choose_next_nb(graph.indptr, graph.indices, prev[j], nxt[j], u_turns, u)
         prev[j] = nxt[j]
-        nxt[j] = indices[slot]
-        length[j] = lengths[slot]
+        nxt[j] = graph.indices[slot]
+        length[j] = graph.lengths[slot]
         offset[j] = 0.0
     offset[j] += remaining
 
 
 @jit
-def positions_nb(xy, prev, nxt, offset, length, out):
+def positions_nb(xy, targets, out):
     """Write the (M, 2) positions of targets in edge state into ``out``."""
+    prev, nxt, offset, length, _ = targets
     for j in range(prev.shape[0]):
         f = offset[j] / length[j]
         a = prev[j]
@@ -93,20 +93,20 @@ def positions_nb(xy, prev, nxt, offset, length, out):
 
 
 @jit
-def advance_positions_nb(indptr, indices, lengths, xy, prev, nxt, offset, length, decisions, speed,
-                         u_turns, key, out):  # fmt: skip
+def advance_positions_nb(graph, targets, speed, u_turns, key, out):
     """``advance_nb`` then ``positions_nb`` in one pass over the targets (same results).
 
     Each target is advanced and placed while its state is in registers, so a
     step reads and writes the (M,) state arrays once instead of twice.
     """
+    xy = graph.xy
+    prev, nxt, offset, length, _ = targets
     for j in range(prev.shape[0]):
         off = offset[j] + speed
         if off < length[j]:
             offset[j] = off
         else:
-            cross_nb(indptr, indices, lengths, prev, nxt, offset, length, decisions, speed,
-                     u_turns, key, j)  # fmt: skip
+            cross_nb(graph, targets, speed, u_turns, key, j)
             off = offset[j]
         f = off / length[j]
         a = prev[j]

@@ -1,6 +1,7 @@
-"""Controllers (the central command's planners) and their registry.
+"""Controllers (the central command's planners) and their registry (docs/model.md §6).
 
-``available()`` lists the names; ``make(name, **params)`` builds one.
+``available()`` lists the names; ``make(name, **params)`` builds one;
+``ControllerSpec(name, params)`` is a controller as a value.
 """
 
 from ctograph.controllers import baselines, greedy, hill_climb, kmeans  # noqa: F401  (registers)
@@ -12,16 +13,17 @@ from ctograph.controllers.base import (
     get,
     make,
     register,
-    resolve_params,
 )
+from ctograph.controllers.spec import DEFAULT_CONTROLLER, ControllerSpec
 
 __all__ = [
+    "DEFAULT_CONTROLLER",
     "Controller",
+    "ControllerSpec",
     "Param",
     "StateView",
     "available",
     "get",
     "make",
     "register",
-    "resolve_params",
 ]

@@ -1,8 +1,8 @@
 """The controller interface and the registry of controllers by name.
 
-A controller is the central command's planner (SPEC.md section 6). The loop
-calls it on update steps only; it returns an (N, 2) array of destinations,
-which the loop checks (shape, finite) and clips to the field. It may keep
+A controller is the central command's planner (docs/model.md §6.1). The
+simulation calls it on update steps only; it returns an (N, 2) array of
+destinations, which the simulation checks (shape, finite) and clips to the field. It may keep
 memory between calls in attributes that :meth:`Controller.reset` clears. It
 never moves anything: the schedule decides when it runs, the observers move
 themselves.
@@ -46,9 +46,10 @@ class StateView:
     Attributes
     ----------
     step : int
-        Current step t (0-based).
+        Current step t (0-based): the number of steps done.
     plan_index : int
-        How many times the controller has been called before in this run.
+        How many commands were issued before in this run (the controller's
+        calls, and destinations given from outside).
     observers : ndarray of shape (N, 2)
         Observer positions, field units.
     destinations : ndarray of shape (N, 2)
@@ -59,12 +60,14 @@ class StateView:
         Each target's edge, from-vertex and to-vertex (indices into ``graph.xy``).
     target_offset, target_length : ndarray of shape (M,), float64
         Distance along that edge from ``target_prev``, and the edge's length.
+    counts : ndarray of shape (step,), int64
+        count_t of the steps done so far.
     graph : RoadGraph
         The road graph (CSR arrays).
     scenario : Scenario
-        The validated configuration.
+        The validated configuration of the world.
     rng : numpy.random.Generator
-        The controller's own random stream (SPEC.md 7).
+        The controller's own random stream (docs/model.md §7).
     controller_key : int
         uint64 key of the same stream for the counter-based generator
         (``ctograph._kernels.random.uniform_np(key, plan_index, i)``).
@@ -79,6 +82,7 @@ class StateView:
     target_next: np.ndarray
     target_offset: np.ndarray
     target_length: np.ndarray
+    counts: np.ndarray
     graph: Any
     scenario: Any
     rng: np.random.Generator
@@ -131,8 +135,8 @@ def available() -> tuple[str, ...]:
 def get(name: str) -> type[Controller]:
     """The controller class registered as ``name``; ConfigError if unknown."""
     try:
-        return _REGISTRY[name]
-    except (KeyError, TypeError):
+        return _REGISTRY[name.strip()]
+    except (KeyError, TypeError, AttributeError):
         raise ConfigError(
             f"algorithm={name!r}: unknown controller (allowed: {', '.join(available())})"
         ) from None
@@ -154,13 +158,3 @@ def validate_params(name: str, spec: dict[str, Param], params: dict[str, Any]) -
         value = params.get(key, p.default)
         out[key] = check(f"param {key}", value, p.constraint, f"{name}: {p.doc}")
     return out
-
-
-def resolve_params(algorithm: str, params: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-    """Validate a controller name and its parameters (used by ``Scenario``)."""
-    if not isinstance(algorithm, str):
-        raise ConfigError(
-            f"algorithm={algorithm!r}: unknown controller (allowed: {', '.join(available())})"
-        )
-    cls = get(algorithm.strip())
-    return cls.name, validate_params(cls.name, cls.PARAMS, dict(params))

@@ -1,6 +1,9 @@
-"""Two reference controllers: ``hold`` and ``random``."""
+"""Two reference controllers: ``hold`` and ``random`` (docs/model.md §6.2)."""
 
-from ctograph._kernels import dispatch
+import numpy as np
+
+from ctograph._kernels import baselines as kernels
+from ctograph._kernels.random import uniform_np
 from ctograph.controllers.base import register
 from ctograph.controllers.compiled import CompiledController
 
@@ -11,7 +14,12 @@ class Hold(CompiledController):
 
     name = "hold"
     summary = "observers never move"
-    kernel_id = dispatch.HOLD
+    Params = kernels.HoldParams
+    kernel = kernels.plan_hold_nb
+
+    @staticmethod
+    def twin(params, work, call, key, state, graph, rules, out):
+        out[:] = state.observers
 
 
 @register
@@ -20,4 +28,11 @@ class RandomWaypoint(CompiledController):
 
     name = "random"
     summary = "each observer heads to a new uniform random point at every update"
-    kernel_id = dispatch.RANDOM
+    Params = kernels.RandomParams
+    kernel = kernels.plan_random_nb
+
+    @staticmethod
+    def twin(params, work, call, key, state, graph, rules, out):
+        n = out.shape[0]
+        u = uniform_np(key, call, np.arange(2 * n)).reshape(n, 2)
+        out[:] = u * np.array([rules.width, rules.height])

@@ -25,7 +25,6 @@ import math
 
 import numpy as np
 
-from ctograph._kernels import dispatch
 from ctograph._kernels import greedy as K
 from ctograph.constraints import Boolean, Interval, Options
 from ctograph.controllers.base import Param, register
@@ -171,7 +170,8 @@ class GreedyPredictive(CompiledController):
 
     name = "greedy-predictive"
     summary = "greedy expected coverage of the predicted targets over a receding horizon"
-    kernel_id = dispatch.GREEDY
+    Params = K.GreedyParams
+    kernel = K.plan_greedy_nb
     PARAMS = {
         "horizon": Param(0, Interval(int, 0), "look-ahead H, steps, >= 0 (0: automatic)"),
         "horizon_scale": Param(
@@ -242,7 +242,11 @@ class GreedyPredictive(CompiledController):
         shortest = math.ceil(p["horizon_scale"] * scenario.sensor_range / scenario.observer_speed)
         return max(1, shortest, scenario.period + p["lookahead"])
 
-    def kernel_params(self, scenario) -> np.ndarray:
+    @staticmethod
+    def twin(params, work, call, key, state, graph, rules, out):
+        plan_greedy_np(params, state, graph, rules, out)
+
+    def params_record(self, scenario) -> K.GreedyParams:
         p = self.params
         horizon = self.horizon(scenario)
         period = scenario.period
@@ -250,35 +254,31 @@ class GreedyPredictive(CompiledController):
             horizon, p["n_samples"], period, p["discount"], p["tail_weight"], p["spacing"],
             p["aim"],
         )  # fmt: skip
-        n, n_windows = steps.shape[0], window_blocks.shape[0]
-        v = np.zeros(K.HEADER + 2 * n + n_windows)
-        v[K.P_BLOCKS] = n
-        v[K.P_MAX_PATHS] = p["max_paths"]
-        v[K.P_SPEED] = scenario.observer_speed
-        v[K.P_STAY] = p["stay"]
-        v[K.P_TRAVEL] = p["travel"]
-        v[K.P_PAIRS] = p["pairs"]
-        v[K.P_SWEEPS] = p["local_sweeps"]
-        v[K.P_IDLE] = _IDLE[p["idle"]]
-        v[K.P_TOP] = p["n_top"]
-        v[K.P_TIMES] = p["candidate_times"]
-        v[K.P_HORIZON] = horizon
-        v[K.P_PERIOD] = period
-        v[K.P_WINDOWS] = n_windows
-        v[K.P_ANCHOR] = _ANCHOR[p["anchor"]]
-        v[K.P_TRACK] = p["track"]
-        v[K.P_STATIC] = p["static"]
-        v[K.P_COMMIT] = p["commit"]
-        v[K.P_KEEP] = p["keep_radius"]
-        v[K.P_REACH] = p["reach"]
-        v[K.P_PARTNERS] = p["max_partners"]
-        v[K.P_MAX_MOVES] = p["max_moves"]
-        v[K.P_SWAPS] = p["swap_sweeps"]
-        h = K.HEADER
-        v[h : h + n] = steps
-        v[h + n : h + 2 * n] = weights
-        v[h + 2 * n :] = window_blocks
-        return v
+        return K.GreedyParams(
+            max_paths=int(p["max_paths"]),
+            speed=float(scenario.observer_speed),
+            stay=bool(p["stay"]),
+            travel=bool(p["travel"]),
+            pairs=bool(p["pairs"]),
+            local_sweeps=int(p["local_sweeps"]),
+            idle=_IDLE[p["idle"]],
+            n_top=int(p["n_top"]),
+            candidate_times=int(p["candidate_times"]),
+            horizon=float(horizon),
+            period=int(period),
+            anchor=_ANCHOR[p["anchor"]],
+            track=bool(p["track"]),
+            static=bool(p["static"]),
+            commit=float(p["commit"]),
+            keep_radius=float(p["keep_radius"]),
+            reach=float(p["reach"]),
+            max_partners=int(p["max_partners"]),
+            max_moves=int(p["max_moves"]),
+            swap_sweeps=int(p["swap_sweeps"]),
+            steps=steps,
+            weights=weights,
+            window_blocks=window_blocks,
+        )
 
 
 # --------------------------------------------------------------------------------------
@@ -578,44 +578,42 @@ def seek_np(observers, idle, cand, horizon, pts, count, r2, out):
 def plan_points_np(params, observers, destinations, pts, ax, ay, steps, n_targets, sensor_range,
                    out):  # fmt: skip
     """Twin of ``_kernels.greedy.plan_points_nb``; ``pts`` as from :func:`collect_points_np`."""
-    speed = params[K.P_SPEED]
-    pairs = params[K.P_PAIRS] != 0.0
-    n_windows = int(params[K.P_WINDOWS])
-    h, nb = K.HEADER, len(steps)
-    window_blocks = params[h + 2 * nb : h + 2 * nb + n_windows].astype(np.int64)
+    speed = params.speed
+    pairs = params.pairs
+    nb = len(steps)
+    window_blocks = params.window_blocks
     n, m = observers.shape[0], n_targets
     r2 = sensor_range * sensor_range
 
     fixed = fixed_points_np(
-        pts, nb, m, int(params[K.P_TOP]), int(params[K.P_TIMES]), pairs, r2
+        pts, nb, m, params.n_top, params.candidate_times, pairs, r2
     )  # fmt: skip
-    first, second = anchors_np(ax, ay, m, window_blocks[0], pairs, r2, int(params[K.P_PARTNERS]))
-    if params[K.P_TRACK] == 0.0:
+    first, second = anchors_np(ax, ay, m, window_blocks[0], pairs, r2, params.max_partners)
+    if not params.track:
         first, second = first[:0], second[:0]
     n_anchor, n_fixed = first.shape[0], fixed.shape[0]
     goals = move_goals_np(observers, destinations, ax, ay, first, second, fixed, window_blocks, m)
-    reach = params[K.P_REACH] * (speed * steps[-1] + sensor_range)
-    reach2 = reach * reach if params[K.P_REACH] > 0.0 else np.inf
+    reach = params.reach * (speed * steps[-1] + sensor_range)
+    reach2 = reach * reach if params.reach > 0.0 else np.inf
     valid = considered_np(
-        goals, observers, n_anchor, n_fixed, params[K.P_STATIC] != 0.0, params[K.P_STAY] != 0.0,
-        reach2, int(params[K.P_MAX_MOVES]),
+        goals, observers, n_anchor, n_fixed, params.static, params.stay, reach2, params.max_moves,
     )  # fmt: skip
     cover = covers_np(
-        goals, observers, valid, params[K.P_TRAVEL] != 0.0, speed, int(params[K.P_PERIOD]),
+        goals, observers, valid, params.travel, speed, params.period,
         steps, pts, r2,
     )  # fmt: skip
-    keep = params[K.P_KEEP] * sensor_range
-    commit = int(math.floor(params[K.P_COMMIT] * K.QUANT * K.WEIGHT_QUANT + 0.5))
+    keep = params.keep_radius * sensor_range
+    commit = int(math.floor(params.commit * K.QUANT * K.WEIGHT_QUANT + 0.5))
     bonus = bonus_np(goals, destinations, keep * keep, commit)
     width = n_anchor + n_fixed + 2
     pw = pts["pw"]
     chosen = greedy_np(cover, valid, bonus, pw, n, width)
     count = local_search_np(
-        cover, valid, bonus, pw, n, width, n_anchor + n_fixed, int(params[K.P_SWEEPS]),
-        int(params[K.P_SWAPS]), chosen,
+        cover, valid, bonus, pw, n, width, n_anchor + n_fixed, params.local_sweeps,
+        params.swap_sweeps, chosen,
     )  # fmt: skip
     rows = cover.reshape(n, width, -1)
-    idle_rule = int(params[K.P_IDLE])
+    idle_rule = params.idle
     fallback = observers if idle_rule == K.STAY else destinations
     idle = np.zeros(n, bool)
     for k in range(n):
@@ -628,21 +626,17 @@ def plan_points_np(params, observers, destinations, pts, ax, ay, steps, n_target
         else:
             out[k] = goals[k, c, 0]
     if idle_rule == K.SEEK:
-        seek_np(observers, idle, fixed, params[K.P_HORIZON], pts, count, r2, out)
+        seek_np(observers, idle, fixed, params.horizon, pts, count, r2, out)
 
 
-def plan_greedy_np(
-    params, observers, destinations, tprev, tnext, toffset, tlength, xy, indptr, indices, lengths,
-    width, height, sensor_range, target_speed, u_turns, out,
-) -> None:  # fmt: skip
+def plan_greedy_np(params, state, graph, rules, out) -> None:
     """NumPy twin of ``_kernels.greedy.plan_greedy_nb``; writes (N, 2) into ``out``."""
-    n_blocks, max_paths = int(params[K.P_BLOCKS]), int(params[K.P_MAX_PATHS])
-    h = K.HEADER
-    steps = params[h : h + n_blocks].astype(np.int64)
-    weights = params[h + n_blocks : h + 2 * n_blocks].astype(np.int64)
+    steps, weights = params.steps, params.weights
+    tg = state.targets
     pts, ax, ay = collect_points_np(
-        xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, target_speed, u_turns,
-        steps, weights, max_paths, int(params[K.P_ANCHOR]),
+        graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next, tg.offset,
+        tg.length, rules.target_speed, rules.u_turns, steps, weights, params.max_paths,
+        params.anchor,
     )  # fmt: skip
-    plan_points_np(params, observers, destinations, pts, ax, ay, steps, tprev.shape[0],
-                   sensor_range, out)  # fmt: skip
+    plan_points_np(params, state.observers, state.destinations, pts, ax, ay, steps,
+                   tg.prev.shape[0], rules.sensor_range, out)  # fmt: skip

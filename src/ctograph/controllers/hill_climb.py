@@ -1,4 +1,4 @@
-"""The hill climbing controllers ``hc``, ``hch`` and ``hchp`` (SPEC.md section 6).
+"""The hill climbing controllers ``hc``, ``hch`` and ``hchp`` (docs/model.md §6.5-§6.7).
 
 All three draw ``n_candidates`` configurations ``C_i = O + U[-delta, delta]^(N x 2)``
 around the observers' current positions O, clip each to the field, and score
@@ -20,7 +20,7 @@ of at least one point of C.
   ``horizon = 0`` gives exactly ``hch``; ``horizon = -1`` means the update
   period P = round(1 / UR) (the steps until the next periodic update).
 
-Two choices the paper leaves open are options, SPEC.md's reading the default
+Two choices the paper leaves open are options, the model's reading the default
 (see ``docs/ablation-horizon.md`` for their effect):
 
 - ``perturb``: ``"joint"`` perturbs all N observers in each candidate;
@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ctograph._kernels import dispatch
 from ctograph._kernels import hill_climb as kernels
 from ctograph._kernels.random import uniform_np
 from ctograph._kernels.score import select_np, strided_first
@@ -62,13 +61,13 @@ _COMMON = {
     "perturb": Param(
         "joint",
         Options(("joint", "single")),
-        "'joint': every candidate moves all observers (SPEC.md); "
+        "'joint': every candidate moves all observers (model §6.5); "
         "'single': candidate i moves observer i mod N only",
     ),
     "origin": Param(
         "positions",
         Options(("positions", "destinations")),
-        "perturb from the current 'positions' (SPEC.md) or the current 'destinations'",
+        "perturb from the current 'positions' (model §6.5) or the current 'destinations'",
     ),
 }
 
@@ -91,27 +90,29 @@ class HillClimb(CompiledController):
 
     name = "hc"
     summary = "hill climbing: best of 100 random perturbations if it observes more"
-    kernel_id = dispatch.HILL_CLIMB
     variant = kernels.HC
     PARAMS = dict(_COMMON)
+    Params = kernels.HillClimbParams
+    kernel = kernels.plan_hill_climb_nb
 
     def horizon(self, scenario) -> int:
         """Look-ahead in steps (0: score against the current positions)."""
         return 0
 
-    def kernel_params(self, scenario) -> np.ndarray:
+    @staticmethod
+    def twin(params, work, call, key, state, graph, rules, out):
+        plan_hill_climb_np(params, call, key, state, graph, rules, out)
+
+    def params_record(self, scenario) -> kernels.HillClimbParams:
         p = self.params
-        return np.array(
-            [
-                self.variant,
-                p["n_candidates"],
-                p["delta"],
-                p["perturb"] == "single",
-                p["origin"] == "destinations",
-                self.horizon(scenario),
-                p.get("max_paths", 1),
-            ],
-            dtype=np.float64,
+        return kernels.HillClimbParams(
+            int(self.variant),
+            int(p["n_candidates"]),
+            float(p["delta"]),
+            p["perturb"] == "single",
+            p["origin"] == "destinations",
+            int(self.horizon(scenario)),
+            int(p.get("max_paths", 1)),
         )
 
     def workspace(self, scenario) -> tuple[int, int]:
@@ -177,53 +178,34 @@ def perturb_np(base, n_candidates, delta, single, key, call, width, height) -> n
     return np.stack([x, y], axis=-1)
 
 
-def plan_hill_climb_np(
-    params,
-    call,
-    key,
-    observers,
-    destinations,
-    targets,
-    tprev,
-    tnext,
-    toffset,
-    tlength,
-    xy,
-    indptr,
-    indices,
-    lengths,
-    width,
-    height,
-    sensor_range,
-    target_speed,
-    u_turns,
-    out,
-) -> None:
+def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
     """NumPy twin of ``_kernels.hill_climb.plan_hill_climb_nb``; writes (N, 2) into ``out``."""
     from ctograph.prediction import predict_np
 
-    variant = int(params[0])
-    n_candidates = int(params[1])
-    delta = params[2]
-    single = params[3] != 0.0
-    base = destinations if params[4] != 0.0 else observers
-    horizon = params[5]
-    max_paths = int(params[6])
+    observers, destinations, targets = state.observers, state.destinations, state.target_xy
+    tg = state.targets
+    base = destinations if params.from_destinations else observers
+    max_paths = params.max_paths
     m = targets.shape[0]
 
-    candidates = perturb_np(base, n_candidates, delta, single, key, call, width, height)
-    distance = target_speed * horizon
-    if variant == kernels.HCHP and horizon > 0.0 and distance > 0.0:
+    candidates = perturb_np(
+        base, params.n_candidates, params.delta, params.single, key, call, rules.width,
+        rules.height,
+    )  # fmt: skip
+    distance = rules.target_speed * params.horizon
+    if params.variant == kernels.HCHP and params.horizon > 0 and distance > 0.0:
         points = np.empty((m * max_paths, 2))
         weights = np.empty(m * max_paths)
         counts = np.empty(m, dtype=np.int64)
-        predict_np(xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance,
-                   u_turns, max_paths, points, weights, counts)  # fmt: skip
+        predict_np(graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next,
+                   tg.offset, tg.length, distance, rules.u_turns, max_paths, points, weights,
+                   counts)  # fmt: skip
         first = strided_first(m, max_paths)
     else:
         points, weights, counts = targets, np.ones(m), np.ones(m, dtype=np.int64)
         first = strided_first(m, 1)
     choice, _, _ = select_np(
-        candidates, base, points, weights, first, counts, sensor_range, variant != kernels.HC
-    )
+        candidates, base, points, weights, first, counts, rules.sensor_range,
+        params.variant != kernels.HC,
+    )  # fmt: skip
     out[:] = candidates[choice] if choice >= 0 else destinations

@@ -1,4 +1,4 @@
-"""The k-means controllers ``kmeans`` and ``kmeans-mason`` (SPEC.md section 6).
+"""The k-means controllers ``kmeans`` and ``kmeans-mason`` (docs/model.md §6.3, §6.4).
 
 ``kmeans`` (Luke et al. 2005): Lloyd's k-means on the current target
 positions with K = N clusters, centre k starting at observer k's position,
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ctograph._kernels import dispatch
 from ctograph._kernels import kmeans as kernels
 from ctograph.constraints import Interval
 from ctograph.controllers.base import Param, register
@@ -46,14 +45,20 @@ class KMeans(CompiledController):
 
     name = "kmeans"
     summary = "Lloyd's k-means on the targets, one cluster per observer (Luke et al. 2005)"
-    kernel_id = dispatch.KMEANS
     PARAMS = {
         "alpha": Param(1.0, _ALPHA, "step toward the cluster centre, in (0, 1], dimensionless"),
         "max_iter": Param(100, _MAX_ITER, "maximum Lloyd iterations per update, >= 1"),
     }
 
-    def kernel_params(self, scenario) -> np.ndarray:
-        return np.array([self.params["alpha"], self.params["max_iter"]], dtype=np.float64)
+    Params = kernels.KMeansParams
+    kernel = kernels.plan_kmeans_nb
+
+    @staticmethod
+    def twin(params, work, call, key, state, graph, rules, out):
+        plan_kmeans_np(params, state.observers, state.destinations, state.target_xy, out)
+
+    def params_record(self, scenario) -> kernels.KMeansParams:
+        return kernels.KMeansParams(float(self.params["alpha"]), int(self.params["max_iter"]))
 
     def workspace(self, scenario) -> tuple[int, int]:
         return kernels.workspace(scenario.n_observers, scenario.n_targets)
@@ -133,8 +138,12 @@ def lloyd_np(points: np.ndarray, centres: np.ndarray, max_iter: int):
 
 
 def plan_kmeans_np(params, observers, destinations, targets, out) -> None:
-    """NumPy twin of ``_kernels.kmeans.plan_kmeans_nb``: writes (N, 2) destinations into ``out``."""
-    alpha = params[0]
-    centres, _, counts, _ = lloyd_np(targets, observers, int(params[1]))
+    """NumPy twin of ``_kernels.kmeans.plan_kmeans_nb``: writes (N, 2) destinations into ``out``.
+
+    ``params`` is a ``KMeansParams``; ``observers``, ``destinations`` (N, 2) and
+    ``targets`` (M, 2) are positions, field units.
+    """
+    alpha = params.alpha
+    centres, _, counts, _ = lloyd_np(targets, observers, params.max_iter)
     moved = (1.0 - alpha) * destinations + alpha * centres
     out[:] = np.where((counts > 0)[:, None], moved, destinations)

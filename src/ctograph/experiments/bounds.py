@@ -76,7 +76,7 @@ MAX_CHUNK = 64
 # -------------------------------------------------------------------- one world
 def _trajectories(scenario, seed: int):
     """(target positions at each count (T, M, 2), observer starts (N, 2)) of a world."""
-    from ctograph.loop import simulate
+    from ctograph.simulation import simulate
 
     r = simulate(scenario, "hold", seed, record=True)
     return r.targets[1:], r.observers[0]

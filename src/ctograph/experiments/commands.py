@@ -467,9 +467,9 @@ def _bound_scenario(config, overrides, seed, seeds, jobs, as_json) -> None:
 
     import numpy as np
 
-    from ctograph.cli import build_scenario
     from ctograph.experiments.bounds import scenario_bounds
     from ctograph.experiments.runner import resolve_jobs
+    from ctograph.runconfig import build_run
 
     resolve_jobs(jobs)
     if seed is not None and seeds is not None:
@@ -478,7 +478,7 @@ def _bound_scenario(config, overrides, seed, seeds, jobs, as_json) -> None:
         raise ConfigError(f"seeds={seeds}: must be an integer >= 1")
     if seed is not None and seed < 0:
         raise ConfigError(f"seed={seed}: must be an integer >= 0")
-    scenario = build_scenario(config, overrides, {})
+    scenario, _ = build_run(config, overrides)
     seed_list = list(range(seeds)) if seeds is not None else [0 if seed is None else seed]
     rows = scenario_bounds(scenario, seed_list, jobs=jobs)
     star = np.array([r["rho_star"] for r in rows])
@@ -488,10 +488,8 @@ def _bound_scenario(config, overrides, seed, seeds, jobs, as_json) -> None:
         return float(x.std(ddof=1)) if len(x) > 1 else None
 
     if as_json:
-        from ctograph.experiments.sweep import _world_dict
-
         out = {
-            "scenario": _world_dict(scenario),
+            "scenario": scenario.to_dict(),
             "seeds": seed_list,
             "rho_star": star.tolist(),
             "rho_star_start": start.tolist(),

@@ -118,7 +118,7 @@ def _limit_threads() -> None:
         os.environ.setdefault(var, "1")
 
 
-def warm_runs(items: list[tuple[str, object, int, int]]) -> None:
+def warm_runs(items: list[tuple[str, object, object, int, int]]) -> None:
     """Load the compiled loop of a chunk's runs into this process, once per process.
 
     So that no run's wall time includes it; and, before the workers are forked,
@@ -126,19 +126,19 @@ def warm_runs(items: list[tuple[str, object, int, int]]) -> None:
     """
     global _WARM
     if not _WARM and items:
-        from ctograph.loop import simulate
+        from ctograph.simulation import simulate
 
-        key, scenario, seed, cell = items[0]
-        simulate(scenario.replace(n_steps=1), seed=seed)
+        key, scenario, spec, seed, cell = items[0]
+        simulate(scenario.replace(n_steps=1), spec, seed)
         _WARM = True
 
 
-def run_chunk(items: list[tuple[str, object, int, int]]) -> dict[str, list]:
+def run_chunk(items: list[tuple[str, object, object, int, int]]) -> dict[str, list]:
     """Run a chunk of runs; the task.
 
     Parameters
     ----------
-    items : list of (run_key, Scenario, seed, cell)
+    items : list of (run_key, Scenario, ControllerSpec, seed, cell)
         Consecutive items with the same (cell, seed) share one world.
 
     Returns
@@ -147,16 +147,16 @@ def run_chunk(items: list[tuple[str, object, int, int]]) -> dict[str, list]:
         ``run_key`` and the store's result columns, in item order.
     """
     _limit_threads()
-    from ctograph.loop import simulate
+    from ctograph.simulation import simulate
     from ctograph.world import World
 
     warm_runs(items)
     out: dict[str, list] = {"run_key": [], **{name: [] for name in RESULT_COLUMNS}}
     world, world_id = None, None
-    for key, scenario, seed, cell in items:
+    for key, scenario, spec, seed, cell in items:
         if world_id != (cell, seed):
             world, world_id = World.build(scenario, seed), (cell, seed)
-        r = simulate(scenario, seed=seed, world=world)
+        r = simulate(scenario, spec, seed, world=world)
         out["run_key"].append(key)
         out["rho"].append(float(r.rho))
         out["anot"].append(float(r.anot))
@@ -187,7 +187,7 @@ def make_chunks(
     chunks: list[list[tuple[str, object, int, int]]] = []
     current: list[tuple[str, object, int, int]] = []
     for group in groups:
-        current.extend((t.key, t.scenario, t.seed, t.cell) for t in group)
+        current.extend((t.key, t.scenario, t.spec, t.seed, t.cell) for t in group)
         if len(current) >= chunk_size:
             chunks.append(current)
             current = []

@@ -174,8 +174,8 @@ def task_row(sweep: Sweep, task: Task) -> dict[str, Any]:
         "run_key": task.key,
         "cell_key": sweep.cells[task.cell].key,
         "controller": sweep.controllers[task.controller].label,
-        "algorithm": s.algorithm,
-        "params": json.dumps(s.params, sort_keys=True, separators=(",", ":")),
+        "algorithm": task.spec.name,
+        "params": task.spec.params_json(),
         "seed": task.seed,
     }
     for name in _scenario_fields():
@@ -187,7 +187,7 @@ def task_row(sweep: Sweep, task: Task) -> dict[str, Any]:
 def _scenario_fields() -> tuple[str, ...]:
     from ctograph.config import Scenario
 
-    return tuple(n for n in Scenario.field_names() if n not in ("algorithm", "params"))
+    return Scenario.field_names()
 
 
 @dataclass

@@ -48,10 +48,11 @@ from typing import Any
 
 from ctograph.config import ALIASES, Scenario
 from ctograph.constraints import ConfigError
+from ctograph.controllers import ControllerSpec
 
 __all__ = [
     "Cell",
-    "ControllerSpec",
+    "SweepController",
     "MODES",
     "Section",
     "Sweep",
@@ -71,6 +72,7 @@ BUILTIN_COMPARE = {"table1": "paper_table1.csv"}
 
 _TOP_KEYS = ("name", "description", "mode", "compare", "seeds", "base", "vary", "controllers")
 _CONTROLLER_KEYS = ("name", "label", "params")
+#: Keys of a controller that belong in [[controllers]], not among the scenario's fields.
 _CONTROLLER_FIELDS = ("algorithm", "params")
 _KEY_LEN = 16
 
@@ -80,21 +82,21 @@ def _digest(text: str, n: int = _KEY_LEN) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:n]
 
 
-def run_key(scenario: Scenario, seed: int) -> str:
+def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     """Stable identifier of one run: 16 hex digits of sha256(canonical JSON, seed).
 
-    The same configuration (controller and its parameters included) and seed
-    give the same key in every process and on every machine; any change of a
+    The JSON holds every scenario field and the controller's name
+    (``algorithm``) and parameters. The same world, controller and seed give
+    the same key in every process and on every machine; any change of a
     field, a controller parameter or the seed gives another key.
     """
-    return _digest(f"{scenario.to_json()}#seed={int(seed)}")
+    d = {**scenario.to_dict(), "algorithm": controller.name, "params": dict(controller.params)}
+    text = json.dumps(d, sort_keys=True, separators=(",", ":"))
+    return _digest(f"{text}#seed={int(seed)}")
 
 
 def _world_dict(scenario: Scenario) -> dict[str, Any]:
-    d = scenario.to_dict()
-    for name in _CONTROLLER_FIELDS:
-        d.pop(name, None)
-    return d
+    return scenario.to_dict()
 
 
 def cell_key(scenario: Scenario) -> str:
@@ -104,7 +106,7 @@ def cell_key(scenario: Scenario) -> str:
 
 # -------------------------------------------------------------------- model
 @dataclass(frozen=True)
-class ControllerSpec:
+class SweepController:
     """One controller of a sweep.
 
     Attributes
@@ -120,6 +122,11 @@ class ControllerSpec:
     label: str
     algorithm: str
     params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def spec(self) -> ControllerSpec:
+        """The controller as a value (name and parameters)."""
+        return ControllerSpec(self.algorithm, self.params)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"name": self.algorithm}
@@ -169,13 +176,14 @@ class Section:
 
 @dataclass(frozen=True)
 class Task:
-    """One run: ``scenario`` (controller included) with ``seed``, stored under ``key``."""
+    """One run: world ``scenario``, controller ``spec`` and ``seed``, stored under ``key``."""
 
     key: str
     cell: int
     controller: int
     seed: int
     scenario: Scenario
+    spec: ControllerSpec
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,7 +199,7 @@ class Sweep:
         The base configuration (default controller).
     vary : tuple of (str, tuple)
         Field name and its values (coerced), in file order.
-    controllers : tuple of ControllerSpec
+    controllers : tuple of SweepController
         In file order, which is also the ranking used for paired differences.
     seeds : tuple of int
     compare : str or None
@@ -203,7 +211,7 @@ class Sweep:
     mode: str
     base: Scenario
     vary: tuple[tuple[str, tuple[Any, ...]], ...]
-    controllers: tuple[ControllerSpec, ...]
+    controllers: tuple[SweepController, ...]
     seeds: tuple[int, ...]
     compare: str | None = None
     cells: tuple[Cell, ...] = ()
@@ -216,9 +224,10 @@ class Sweep:
         out = []
         for cell in self.cells:
             for k, ctrl in enumerate(self.controllers):
-                scenario = _with_controller(cell.scenario, ctrl)
+                spec = ctrl.spec
                 for seed in self.seeds:
-                    out.append(Task(run_key(scenario, seed), cell.index, k, seed, scenario))
+                    key = run_key(cell.scenario, spec, seed)
+                    out.append(Task(key, cell.index, k, seed, cell.scenario, spec))
         return tuple(out)
 
     @cached_property
@@ -484,11 +493,11 @@ def _parse_vary(value, base: Scenario, fail) -> tuple[tuple[str, tuple[Any, ...]
     return tuple(out)
 
 
-def _parse_controllers(value, base: Scenario, fail) -> tuple[ControllerSpec, ...]:
+def _parse_controllers(value, base: Scenario, fail) -> tuple[SweepController, ...]:
     how = 'a non-empty list of [[controllers]] tables with name = "..." (or of names)'
     if not isinstance(value, list) or not value:
         fail(f"controllers: {'missing' if value is None else repr(value)} (must be {how})")
-    out: list[ControllerSpec] = []
+    out: list[SweepController] = []
     for i, entry in enumerate(value):
         where = f"controllers[{i}]"
         if isinstance(entry, str):
@@ -504,13 +513,13 @@ def _parse_controllers(value, base: Scenario, fail) -> tuple[ControllerSpec, ...
         if not isinstance(params, dict):
             fail(f"{where}.params={params!r}: must be a table of controller parameters")
         try:
-            scenario = base.replace(algorithm=entry["name"], params=params)
+            cspec = ControllerSpec(entry["name"], params)
         except ConfigError as exc:
             fail(f"{where}: {exc}")
-        label = entry.get("label", scenario.algorithm)
+        label = entry.get("label", cspec.name)
         if not isinstance(label, str) or not label.strip() or label.strip() != label:
             fail(f"{where}.label={label!r}: must be a non-empty string without surrounding spaces")
-        spec = ControllerSpec(label, scenario.algorithm, dict(scenario.params))
+        spec = SweepController(label, cspec.name, dict(cspec.params))
         for j, other in enumerate(out):
             if other.label == spec.label:
                 fail(f"{where}: label {label!r} is also controllers[{j}]'s (give a label)")
@@ -520,12 +529,8 @@ def _parse_controllers(value, base: Scenario, fail) -> tuple[ControllerSpec, ...
     return tuple(out)
 
 
-def _with_controller(scenario: Scenario, ctrl: ControllerSpec) -> Scenario:
-    return scenario.replace(algorithm=ctrl.algorithm, params=dict(ctrl.params))
-
-
 def _expand(mode: str, base: Scenario, vary) -> tuple[tuple[Cell, ...], tuple[Section, ...]]:
-    fields = [f for f in Scenario.field_names() if f not in _CONTROLLER_FIELDS]
+    fields = list(Scenario.field_names())
     cells: dict[str, Cell] = {}
 
     def cell_of(changes: dict[str, Any]) -> int:

@@ -67,7 +67,7 @@ def draw_snapshot(result: RunResult, step: int | None = None, ax=None):
                label=f"unobserved targets ({int((~seen).sum())})")  # fmt: skip
     running = float(np.mean(result.counts[: step + 1])) / s.n_targets
     ax.set_title(
-        f"{s.algorithm}  step {step + 1}/{T}  running rho = {running:.3f}\n"
+        f"{result.algorithm}  step {step + 1}/{T}  running rho = {running:.3f}\n"
         f"SR={s.sensor_range:g}  RV={s.target_speed:g}  UR={s.update_rate:g}  seed={result.seed}",
         fontsize=10,
     )

@@ -1,0 +1,118 @@
+"""The records that cross the boundary between Python and the compiled kernels.
+
+Each is a ``typing.NamedTuple`` of arrays and scalars: numba compiles them as
+structs (attribute access costs nothing), Python code reads them by name, and
+what travels together travels as one argument. Arrays inside a record are
+mutable and are updated in place by the kernels; the records themselves are
+never rebuilt during a run.
+
+Shapes use the model's letters (docs/model.md): V vertices, E undirected
+edges, N observers, M targets, T steps.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Graph(NamedTuple):
+    """The road graph in CSR form (docs/model.md §1).
+
+    The neighbours of vertex ``u`` are ``indices[indptr[u]:indptr[u + 1]]``,
+    sorted by vertex index; ``lengths`` holds the length of the edge to each.
+    """
+
+    xy: np.ndarray  #: (V, 2) float64, vertex coordinates, field units
+    indptr: np.ndarray  #: (V + 1,) int64, CSR row pointers
+    indices: np.ndarray  #: (2E,) int64, neighbour of each CSR slot
+    lengths: np.ndarray  #: (2E,) float64, edge length of each CSR slot, field units
+
+    @property
+    def csr(self) -> "Graph":
+        """Itself (as ``RoadGraph.csr``), so both can be handed to the same functions."""
+        return self
+
+
+class TargetState(NamedTuple):
+    """Edge states of the M targets (docs/model.md §2), updated in place by the motion kernel."""
+
+    prev: np.ndarray  #: (M,) int64, from-vertex u of each target's edge
+    next: np.ndarray  #: (M,) int64, to-vertex v
+    offset: np.ndarray  #: (M,) float64, distance from u along u -> v, in [0, length)
+    length: np.ndarray  #: (M,) float64, length of the current edge, field units
+    decisions: np.ndarray  #: (M,) int64, branch choices made so far (the draw counter)
+
+    @property
+    def n_targets(self) -> int:
+        return int(self.prev.shape[0])
+
+    def copy(self) -> "TargetState":
+        """A deep copy (every array copied)."""
+        return TargetState(*(a.copy() for a in self))
+
+
+class Rules(NamedTuple):
+    """The fixed numbers of one run: field, sensor, speeds and update schedule (§1-§4)."""
+
+    width: float  #: W, field units
+    height: float  #: H, field units
+    sensor_range: float  #: SR, field units
+    target_speed: float  #: RV, field units per step
+    observer_speed: float  #: observers' maximum speed, field units per step
+    u_turns: bool  #: whether a target may turn back at a vertex of degree > 1
+    period: int  #: P, steps between periodic updates
+    lossy: bool  #: lossy updates (plan every step, each observer receives with probability UR)
+    update_rate: float  #: UR, in (0, 1]
+
+
+class Keys(NamedTuple):
+    """uint64 keys of the run's counter-based random streams (docs/model.md §7)."""
+
+    branches: np.uint64  #: targets' branch choices
+    losses: np.uint64  #: lossy update receptions
+    controller: np.uint64  #: the controller's own draws
+
+
+class State(NamedTuple):
+    """Everything that changes during a run; a copy of it is a snapshot of the run."""
+
+    observers: np.ndarray  #: (N, 2) float64, observer positions, field units
+    destinations: np.ndarray  #: (N, 2) float64, the destinations they hold
+    targets: TargetState  #: the targets' edge states
+    target_xy: np.ndarray  #: (M, 2) float64, target positions (kept in step with ``targets``)
+    clock: np.ndarray  #: (2,) int64: steps done t, and commands issued so far
+
+    def copy(self) -> "State":
+        """A deep copy (every array copied)."""
+        return State(
+            self.observers.copy(),
+            self.destinations.copy(),
+            self.targets.copy(),
+            self.target_xy.copy(),
+            self.clock.copy(),
+        )
+
+
+class Work(NamedTuple):
+    """A planner's scratch buffers, sized once per run by its ``workspace``."""
+
+    f: np.ndarray  #: float64 scratch
+    i: np.ndarray  #: int64 scratch
+
+
+class Tracks(NamedTuple):
+    """Where a recording run writes the trajectories (index 0 the start, t+1 after step t)."""
+
+    record: bool  #: whether to write at all
+    observers: np.ndarray  #: (T+1, N, 2) float64, or a (1, N, 2) placeholder
+    targets: np.ndarray  #: (T+1, M, 2) float64, or a (1, M, 2) placeholder
+
+
+#: Clock slots of :attr:`State.clock`.
+STEP = 0
+COMMANDS = 1
+
+
+def new_work(n_float: int, n_int: int) -> Work:
+    """Zeroed scratch of the given sizes (at least one element each)."""
+    return Work(np.zeros(max(1, n_float)), np.zeros(max(1, n_int), dtype=np.int64))
