@@ -20,12 +20,12 @@ from typing import Any
 
 from ctograph.constraints import Boolean, ConfigError, Interval, Options, check
 
-__all__ = ["ConfigError", "Scenario", "ALIASES"]
+__all__ = ["ALIASES", "CONSTRAINTS", "ConfigError", "Scenario"]
 
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
 
-_CONSTRAINTS = {
+CONSTRAINTS = {
     "width": (Interval(float, 0.0, low_open=True), "W, field units, model §1"),
     "height": (Interval(float, 0.0, low_open=True), "H, field units, model §1"),
     "n_observers": (Interval(int, 1), "N, model §3"),
@@ -92,7 +92,7 @@ class Scenario:
     u_turns: bool = True
 
     def __post_init__(self):
-        for name, (constraint, note) in _CONSTRAINTS.items():
+        for name, (constraint, note) in CONSTRAINTS.items():
             object.__setattr__(self, name, check(name, getattr(self, name), constraint, note))
         if not isinstance(self.graph, str | Path) or not str(self.graph).strip():
             raise ConfigError(

@@ -1,0 +1,69 @@
+"""Say so on standard error while numba compiles, with a spinner.
+
+A controller's kernels are compiled on its first run on a machine, and loaded
+from the on-disk cache afterwards. Compiling takes seconds; loading a fraction
+of one. :func:`compile_notice` listens to numba's compile events and shows
+"compiling kernels for NAME, once ..." from the moment a compilation starts
+(loading from the cache raises no such event, so then nothing is shown).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import time
+
+__all__ = ["compile_notice"]
+
+
+class _Notice:
+    def __init__(self, label: str, quiet: bool):
+        self.label = label
+        self.quiet = quiet
+        self.status = None
+        self.started = None
+
+    def on_start(self, event) -> None:
+        if self.started is not None:
+            return
+        self.started = time.perf_counter()
+        text = f"compiling kernels for {self.label}, once (later runs load them from the cache) ..."
+        if self.quiet:
+            return
+        if sys.stderr.isatty():
+            from rich.console import Console
+
+            self.status = Console(stderr=True).status(text, spinner="dots")
+            self.status.start()
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.status is not None:
+            self.status.stop()
+        if self.started is not None and not self.quiet:
+            took = time.perf_counter() - self.started
+            print(f"compiled in {took:.0f} s", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def compile_notice(label: str, quiet: bool = False):
+    """Within the block, announce the first numba compilation (of kernels for ``label``)."""
+    from numba.core import event
+
+    notice = _Notice(label, quiet)
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            notice.on_start(ev)
+
+        def on_end(self, ev):
+            pass
+
+    listener = Listener()
+    event.register("numba:compile", listener)
+    try:
+        yield notice
+    finally:
+        event.unregister("numba:compile", listener)
+        notice.close()

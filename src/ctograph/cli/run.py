@@ -1,0 +1,115 @@
+"""``ctograph run`` (one simulation) and ``ctograph controllers`` (what there is to run)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from ctograph.cli.app import app
+from ctograph.cli.notice import compile_notice
+from ctograph.cli.options import (
+    CONFIG_OPTION,
+    SCENARIO_OPTIONS,
+    Opt,
+    options_command,
+    scenario_overrides,
+)
+from ctograph.constraints import ConfigError
+
+__all__ = ["controllers", "run"]
+
+RUN_OPTIONS = (
+    Opt(
+        "algorithm",
+        str | None,
+        None,
+        ("--algorithm", "-a"),
+        "Controller name (see `ctograph controllers`). [default: hchp]",
+    ),
+    Opt("seed", int, 0, ("--seed",), "Random seed, integer >= 0; fixes the run."),
+    *SCENARIO_OPTIONS,
+    Opt(
+        "param",
+        list[str] | None,
+        None,
+        ("--param", "-p"),
+        "Controller parameter name=value (repeatable).",
+    ),
+    CONFIG_OPTION,
+    Opt("save", Path | None, None, ("--save",), "Write the run's trajectories to this .npz file."),
+    Opt("snapshot", Path | None, None, ("--snapshot",), "Write a Figure-1 style PNG to this file."),
+    Opt(
+        "snapshot_step",
+        int | None,
+        None,
+        ("--snapshot-step",),
+        "Step shown by --snapshot (0-based; default the last).",
+    ),
+    Opt(
+        "backend",
+        str,
+        "compiled",
+        ("--backend",),
+        "compiled (one compiled loop), numba or numpy (the reference).",
+    ),
+    Opt("as_json", bool, False, ("--json",), "Print the whole result as one JSON object."),
+)
+
+
+@options_command(app, RUN_OPTIONS)
+def run(o) -> None:
+    """Run one simulation and print rho and ANOT."""
+    from ctograph.runconfig import build_run, parse_params
+    from ctograph.simulation import Simulation
+
+    scenario, spec = build_run(o.config, scenario_overrides(o), o.algorithm, parse_params(o.param))
+    if o.seed < 0:
+        raise ConfigError(f"seed={o.seed}: must be an integer >= 0")
+    last = scenario.n_steps - 1
+    if o.snapshot_step is not None and not 0 <= o.snapshot_step <= last:
+        raise ConfigError(f"snapshot_step={o.snapshot_step}: must be in [0, {last}]")
+    for path, suffix in ((o.save, ".npz"), (o.snapshot, ".png")):
+        if path is not None and path.suffix.lower() != suffix:
+            raise ConfigError(f"{path}: the file name must end in {suffix}")
+    record = o.save is not None or o.snapshot is not None
+    sim = Simulation(scenario, spec, o.seed, backend=o.backend, record=record)
+    for note in sim.world.graph.notes:
+        typer.echo(f"graph: {note}", err=True)
+    with compile_notice(spec.name, quiet=o.as_json):
+        sim.compile()
+    result = sim.run()
+    if o.save is not None:
+        from ctograph.export import save_npz
+
+        save_npz(result, o.save)
+    if o.snapshot is not None:
+        from ctograph.viz.snapshot import save_snapshot
+
+        save_snapshot(result, o.snapshot, o.snapshot_step)
+    if o.as_json:
+        typer.echo(json.dumps(result.to_dict()))
+        return
+    typer.echo(f"rho  = {result.rho:.4f}")
+    typer.echo(f"ANOT = {result.anot:.3f} of M = {scenario.n_targets} targets")
+    typer.echo(
+        f"{spec.name}, seed {o.seed}, {scenario.n_steps} steps, "
+        f"{result.n_plans} plans, {result.wall_seconds * 1e3:.1f} ms"
+    )
+    if o.save is not None:
+        typer.echo(f"saved {o.save}")
+    if o.snapshot is not None:
+        typer.echo(f"snapshot {o.snapshot}")
+
+
+@app.command()
+def controllers() -> None:
+    """List the controllers and their parameters (defaults and meaning)."""
+    from ctograph.controllers import available, get
+
+    for name in available():
+        cls = get(name)
+        typer.echo(f"{name}: {cls.summary}")
+        for key, p in cls.PARAMS.items():
+            typer.echo(f"    {key} = {p.default!r}  ({p.constraint.describe()}) {p.doc}")
