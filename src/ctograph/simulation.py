@@ -221,7 +221,11 @@ class Simulation:
 
     @property
     def state(self) -> StateView:
-        """A read-only view of the current state (the same view a controller is handed)."""
+        """A read-only view of the current state (the same view a controller is handed).
+
+        Its arrays are views of the simulation's own: they follow later steps
+        (copy what you want to keep).
+        """
         return self._view()
 
     def _view(self) -> StateView:
