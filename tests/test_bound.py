@@ -22,7 +22,7 @@ from ctograph._kernels.bound import (
 
 
 def coverage(centres: np.ndarray, points: np.ndarray, radius: float) -> int:
-    """Number of points within ``radius`` of at least one centre (SPEC.md section 6 score)."""
+    """Number of points within ``radius`` of at least one centre (the score of model §6.5)."""
     if len(centres) == 0 or len(points) == 0:
         return 0
     d2 = ((points[:, None, :] - centres[None, :, :]) ** 2).sum(axis=2)

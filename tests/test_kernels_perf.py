@@ -67,7 +67,7 @@ def test_every_strategy_counts_like_the_reference(n, m, sr):
         assert _split_count(obs, pts, sr) == ref
         assert _grid_count(obs, pts, sr) == ref
         assert _grid_count(obs, pts, sr, max_cells=7) == ref  # coarse, capped grid
-        assert int(cov.count_auto_nb(obs, pts, sr, W, H)) == ref
+        assert _auto_count(obs, pts, sr) == ref
 
 
 def test_points_on_cell_boundaries():
@@ -102,7 +102,12 @@ def test_grid_and_split_match_reference_anywhere(obs, pts, sr, max_cells):
     ref = metric.count_np(obs, pts, sr)
     assert _split_count(obs, pts, sr) == ref
     assert _grid_count(obs, pts, sr, max_cells=max_cells) == ref
-    assert int(cov.count_auto_nb(obs, pts, sr, W, H)) == ref
+    assert _auto_count(obs, pts, sr) == ref
+
+
+def _auto_count(obs, pts, sr):
+    counter = cov.counter_nb(obs.shape[0], pts.shape[0], W, H, sr)
+    return int(cov.count_with_nb(counter, obs, pts, sr))
 
 
 def test_cell_index_twins():

@@ -1,4 +1,4 @@
-"""SPEC.md sections 3-5: observer motion, coverage, the update schedule."""
+"""docs/model.md §3-§5: observer motion, coverage, the update schedule."""
 
 import numpy as np
 import pytest

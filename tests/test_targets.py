@@ -1,4 +1,4 @@
-"""SPEC.md section 2, rule by rule, on hand-made graphs."""
+"""docs/model.md §2, rule by rule, on hand-made graphs."""
 
 import numpy as np
 import pytest

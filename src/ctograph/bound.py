@@ -1,4 +1,4 @@
-"""Exact upper bound on the observation quality rho (SPEC.md sections 3 and 5).
+"""Exact upper bound on the observation quality rho (docs/model.md §3, §5 and §9).
 
 At one step, whatever the controller does, the N observers are N points and
 count_t is the number of targets within SR of at least one of them. So count_t
@@ -67,7 +67,7 @@ of microseconds at M = 24, N = 12, which leaves nothing worth caching.
 A tighter, speed-aware bound
 ----------------------------
 Observers start at known positions s_k and move at most v (``observer_speed``,
-1 by default) per step. SPEC.md section 5 moves observers before the count of
+1 by default) per step. Model §5 moves observers before the count of
 step t, so at the count of step t (t = 0, 1, ...) observer k is within
 (t + 1) v of s_k, and a target it observes is within SR + (t + 1) v of s_k.
 Hence, with R_t = the targets within SR + (t + 1) v of some start,
@@ -143,14 +143,14 @@ def _check_points(points, name: str, ndim: int = 2) -> np.ndarray:
 
 def _check_n_disks(n_disks) -> int:
     if isinstance(n_disks, bool) or not isinstance(n_disks, numbers.Integral) or n_disks < 0:
-        raise ValueError(f"n_disks={n_disks!r}: must be an integer >= 0 (N, SPEC.md section 3)")
+        raise ValueError(f"n_disks={n_disks!r}: must be an integer >= 0 (N, model §3)")
     return int(n_disks)
 
 
 def _check_radius(radius, name: str = "radius") -> float:
     value = float(radius)
     if not np.isfinite(value) or value < 0:
-        raise ValueError(f"{name}={radius!r}: must be finite and >= 0 (SR, SPEC.md section 3)")
+        raise ValueError(f"{name}={radius!r}: must be finite and >= 0 (SR, model §3)")
     return value
 
 
@@ -172,7 +172,7 @@ def max_coverage(
         N, the number of disks (observers), >= 0.
     radius : float
         SR, the disk radius, field units, >= 0. A point on a disk's boundary is
-        covered (SPEC.md section 3: ``|o - x| <= SR``).
+        covered (model §3: ``|o - x| <= SR``).
     method : {"bnb", "milp"}, default "bnb"
         "bnb": compiled cluster decomposition, branch and bound and knapsack
         (clusters of more than 64 points go to a MILP). "milp": one
@@ -243,12 +243,12 @@ def coverage_bound(
     observer_start: np.ndarray | None = None,
     observer_speed: float = 1.0,
 ) -> np.ndarray:
-    """Per-step upper bound on count_t (SPEC.md section 5).
+    """Per-step upper bound on count_t (model §5).
 
     Parameters
     ----------
     target_positions : array_like of shape (T, M, 2), float64
-        Target positions at the count of each step t (SPEC.md section 5, item 4),
+        Target positions at the count of each step t (model §5, sub-step 4),
         field units. With ``observer_start``, row t must not be later than the
         count of step t (observers have moved t + 1 times by then); an earlier
         row only loosens the bound.
@@ -261,7 +261,7 @@ def coverage_bound(
         targets within SR + (t + 1) * ``observer_speed`` of some start (see the
         module docstring); the result is then never above the plain bound.
     observer_speed : float, default 1.0
-        Maximum observer speed, field units per step (SPEC.md section 3).
+        Maximum observer speed, field units per step (model §3).
 
     Returns
     -------
@@ -314,7 +314,7 @@ def rho_bound(
     -------
     float
         An upper bound, in [0, 1], on the rho of any controller on these target
-        trajectories (SPEC.md section 5).
+        trajectories (model §5).
     """
     bound = coverage_bound(
         target_positions,

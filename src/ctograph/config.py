@@ -67,7 +67,7 @@ class Scenario:
     observer_speed : float, default 1.0
         Maximum distance an observer flies per step, field units.
     update_rate : float, default 0.25
-        UR in (0, 1]: periodic updates every ``round(1 / UR)`` steps, or the
+        UR in (0, 1]: periodic updates every P = floor(1 / UR + 1/2) steps, or the
         per-observer probability of receiving each command (lossy).
     update : {"periodic", "lossy"}, default "periodic"
         How commands reach the observers (model §4).
@@ -108,7 +108,7 @@ class Scenario:
     # ----------------------------------------------------------------- derived
     @property
     def period(self) -> int:
-        """P = round(1 / UR), steps between periodic updates (halves round up; model §4)."""
+        """P = floor(1 / UR + 1/2), steps between periodic updates (model §4)."""
         return max(1, math.floor(1.0 / self.update_rate + 0.5))
 
     # ------------------------------------------------------------ conversions

@@ -70,11 +70,3 @@ def _usual_permissions(path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(path, 0o666 & ~umask)
-
-
-def load_npz(path) -> dict:
-    """Read a file written by :func:`save_npz`; ``meta`` comes back as a dict."""
-    with np.load(path, allow_pickle=False) as data:
-        out = {k: data[k] for k in data.files}
-    out["meta"] = json.loads(str(out["meta"]))
-    return out

@@ -1,4 +1,4 @@
-"""Coverage and the metric (SPEC.md sections 5 and 6).
+"""Coverage and the metric (docs/model.md §5, §6.5).
 
 A target is observed when it lies within ``sensor_range`` (SR) of at least one
 observer, distance compared squared: ``dx*dx + dy*dy <= SR*SR``. ANOT is the
@@ -32,13 +32,10 @@ def covered(observers, points, sensor_range, backend: str = "numba") -> np.ndarr
 
 
 def count(observers, points, sensor_range, backend: str = "numba") -> int:
-    """Number of points within SR of at least one observer (the score of SPEC.md 6)."""
+    """Number of points within SR of at least one observer (the score of model §6.5)."""
     if backend == "numpy":
         return count_np(observers, points, sensor_range)
     return int(count_nb(observers, points, float(sensor_range)))
-
-
-score = count
 
 
 def anot(counts: np.ndarray) -> float:

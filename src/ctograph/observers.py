@@ -1,4 +1,4 @@
-"""Observers: free 2-D motion at bounded speed toward a destination (SPEC.md section 3)."""
+"""Observers: free 2-D motion at bounded speed toward a destination (docs/model.md §3)."""
 
 import numpy as np
 

@@ -21,7 +21,7 @@ class RunResult:
         The controller and its parameters.
     seed : int
     counts : ndarray of shape (T,), int64
-        count_t, targets observed after step t (SPEC.md 5).
+        count_t, targets observed after step t (model §5).
     anot : float
         Mean of ``counts``, targets.
     rho : float

@@ -1,4 +1,4 @@
-"""Random streams of one run (SPEC.md section 7).
+"""Random streams of one run (docs/model.md §7).
 
 One integer seed fixes a run. ``numpy.random.SeedSequence(seed).spawn(5)``
 gives five independent children, in this order: graph, initial positions,

@@ -1,4 +1,4 @@
-"""When observers take a new command (SPEC.md section 4).
+"""When observers take a new command (docs/model.md §4).
 
 ``periodic``: every observer at each step t with ``t % period == 0``.
 ``lossy``: the command is computed at every step, and observer k receives it

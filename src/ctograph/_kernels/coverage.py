@@ -18,8 +18,9 @@ every strategy gives the same count. Three strategies, one answer:
   are tested. O(N + cells) to build, then a few tests per point whatever N:
   best for large N and M (by 5x and more when coverage is sparse).
 
-:func:`count_auto_nb` picks one by (N, M) (:func:`strategy_nb`). The NumPy
-references of the grid (:func:`grid_np`, :func:`count_grid_np`) sit at the end.
+:func:`counter_nb` picks one by (N, M) (:func:`strategy_nb`) and allocates its
+scratch; :func:`count_with_nb` counts with it. The NumPy references of the grid
+(:func:`grid_np`, :func:`count_grid_np`) sit at the end.
 """
 
 import math
@@ -64,7 +65,7 @@ def covered_nb(observers, points, sensor_range, out):
 
 @jit
 def count_nb(observers, points, sensor_range):
-    """Number of points within ``sensor_range`` of at least one observer (SPEC.md 5).
+    """Number of points within ``sensor_range`` of at least one observer (docs/model.md §5).
 
     Parameters
     ----------
@@ -302,13 +303,6 @@ def count_with_nb(counter, observers, points, sensor_range):
         grid_build_nb(observers, c.inv, c.nx, c.ny, c.start, c.ox, c.oy, c.cell)
         return count_grid_nb(points, sensor_range, c.inv, c.nx, c.ny, c.start, c.ox, c.oy)
     return count_nb(observers, points, sensor_range)
-
-
-@jit
-def count_auto_nb(observers, points, sensor_range, width, height):
-    """:func:`count_nb` by the strategy :func:`strategy_nb` picks (same count), allocating."""
-    counter = counter_nb(observers.shape[0], points.shape[0], width, height, sensor_range)
-    return count_with_nb(counter, observers, points, sensor_range)
 
 
 # --------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Compiled k-means planners ``kmeans`` and ``kmeans-mason`` (SPEC.md section 6).
+"""Compiled k-means planners ``kmeans`` and ``kmeans-mason`` (docs/model.md §6.3, §6.4).
 
 Twin of :func:`ctograph.controllers.kmeans.plan_kmeans_np`; parameters in
 :class:`KMeansParams` (built by ``KMeans.params_record``).

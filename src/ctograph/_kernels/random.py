@@ -2,7 +2,7 @@
 
 A draw is a pure function of a 64-bit stream key and integer counters, so the
 numbers a run uses do not depend on the order in which they are asked for, on
-the backend, or on the number of workers (SPEC.md section 7). The mixing
+the backend, or on the number of workers (docs/model.md §7). The mixing
 function is SplitMix64's finaliser, applied twice with the counters folded in.
 """
 
