@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ctograph.atomic import atomic_path
 from ctograph.result import RunResult
 
 
@@ -42,31 +41,14 @@ def save_npz(result: RunResult, path) -> Path:
     """
     if result.observers is None or result.targets is None:
         raise ValueError("the run was not recorded: simulate(..., record=True)")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    _usual_permissions(tmp)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(
-                fh,
-                vertices=result.graph.xy,
-                edges=result.graph.edges,
-                observers=result.observers,
-                targets=result.targets,
-                counts=result.counts,
-                meta=np.array(json.dumps(run_meta(result))),
-            )
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _usual_permissions(path) -> None:
-    """mkstemp creates 0600; give the file what the umask gives an ordinary new file."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(
+            fh,
+            vertices=result.graph.xy,
+            edges=result.graph.edges,
+            observers=result.observers,
+            targets=result.targets,
+            counts=result.counts,
+            meta=np.array(json.dumps(run_meta(result))),
+        )
+    return Path(path)

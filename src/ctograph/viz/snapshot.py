@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ctograph.atomic import atomic_path
 from ctograph.metric import covered_np
 from ctograph.result import RunResult
 
@@ -86,18 +85,9 @@ def save_snapshot(result: RunResult, path, step: int | None = None) -> Path:
     import matplotlib.pyplot as plt
 
     fig = draw_snapshot(result, step)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    from ctograph.export import _usual_permissions
-
-    _usual_permissions(tmp)
     try:
-        fig.savefig(tmp, format="png", bbox_inches="tight")
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", bbox_inches="tight")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return Path(path)
