@@ -1,4 +1,4 @@
-"""h-step prediction on the graph (SPEC.md section 6, hchp), against hand results,
+"""h-step prediction on the graph (docs/model.md §6.8), against hand results,
 an independent path enumerator, the real motion kernel and its own twin."""
 
 import doctest
@@ -536,8 +536,7 @@ def test_default_kernels_agree_exactly(world, max_paths):
     for kernel in (predict_nb, predict_np):
         out = (np.full((n * max_paths, 2), 7.0), np.full(n * max_paths, 7.0),
                np.full(n, 7, dtype=np.int64))  # fmt: skip
-        kernel(g.xy, g.indptr, g.indices, g.lengths, s.prev, s.next, s.offset, s.length,
-               distance, u_turns, max_paths, *out)  # fmt: skip
+        kernel(g.csr, s, distance, u_turns, max_paths, *out)
         outs.append(out)
     for x, y in zip(*outs, strict=True):
         assert np.array_equal(x, y, equal_nan=True)
@@ -553,8 +552,7 @@ def test_packed_prediction_is_the_padded_one_without_its_padding(n_targets, max_
     g = delaunay(30, 150.0, 150.0, rng)
     s = targets.place(g, n_targets, rng)
     distance = 1.5 * g.lengths.mean()
-    args = (g.xy, g.indptr, g.indices, g.lengths, s.prev, s.next, s.offset, s.length, distance,
-            True, max_paths)  # fmt: skip
+    args = (g.csr, s, distance, True, max_paths)
     rows = n_targets * max_paths
     xy, prob, count = np.empty((rows, 2)), np.empty(rows), np.empty(n_targets, dtype=np.int64)
     predict_nb(*args, xy, prob, count)
@@ -568,9 +566,11 @@ def test_packed_prediction_is_the_padded_one_without_its_padding(n_targets, max_
     assert (p_xy[used:] == 7.0).all() and (p_prob[used:] == 7.0).all()  # nothing written beyond
 
 
-def test_states_kernels_are_the_documented_twins():
-    assert predict_states_np.__doc__ and "predict_states_nb" in predict_states_np.__doc__
-    assert (
-        predict_states_nb.py_func.__code__.co_varnames[:21]
-        == (predict_states_np.__code__.co_varnames[:21])
-    )
+def test_kernels_and_twins_have_the_same_signatures():
+    pairs = [(predict_states_nb, predict_states_np), (predict_nb, predict_np)]
+    for kernel, twin in pairs:
+        assert twin.__doc__ and kernel.__name__ in twin.__doc__
+        code, twin_code = kernel.py_func.__code__, twin.__code__
+        n = code.co_argcount
+        assert n == twin_code.co_argcount
+        assert code.co_varnames[:n] == twin_code.co_varnames[:n]

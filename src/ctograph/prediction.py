@@ -1,7 +1,7 @@
-"""Where targets will be h steps ahead, exactly on the graph (SPEC.md section 6, ``hchp``).
+"""Where targets will be h steps ahead, exactly on the graph (docs/model.md §6.8; ``hchp``, §6.7).
 
 A target in edge state (u, v, s) moving ``target_speed`` (RV) per step travels
-exactly ``distance = RV * h`` along the graph in h steps (SPEC.md section 2).
+exactly ``distance = RV * h`` along the graph in h steps (docs/model.md §2).
 It then sits at one of finitely many points, one per sequence of branch
 choices, each with the probability of its sequence: the product of 1/c over
 the vertices passed, c being the number of neighbours it may pick there (all
@@ -23,8 +23,8 @@ in :mod:`ctograph._kernels.prediction`; in short:
   provably still a most-likely set, and ``Prediction.mass`` how much
   probability they held before renormalisation.
 
-With the defaults (``max_paths=64``, frontier 512, budget 1024), on SPEC's
-40-vertex Delaunay graph at RV * h = 40, the frontier and budget changed no
+With the defaults (``max_paths=64``, frontier 512, budget 1024), on the model's
+40-vertex Delaunay graph (docs/model.md §1) at RV * h = 40, the frontier and budget changed no
 result in 14,400 measured predictions (300 graphs x 24 targets x both u_turns):
 there the result is the exact distribution, or its exact 64 most likely points
 (about 1 target in 9 has more than 64).
@@ -33,7 +33,10 @@ Points reached by different sequences at the same place (possible on graphs
 with equal edge lengths) are not merged: each sequence is one point.
 
 :func:`predict_np` and :func:`predict_states_np` are readable pure-Python twins
-of the compiled kernels, with the same arguments and bit-identical results.
+of the compiled kernels, with the same arguments (the records
+:class:`~ctograph._kernels.state.Graph`, :class:`~ctograph._kernels.state.TargetState`,
+:class:`~ctograph._kernels.prediction.Limits` and
+:class:`~ctograph._kernels.prediction.Predicted`) and bit-identical results.
 """
 
 from __future__ import annotations
@@ -47,15 +50,21 @@ from ctograph._kernels.prediction import (
     EXPANSIONS_PER_SLOT,
     FRONTIER_PER_PATH,
     MIN_FRONTIER,
+    Limits,
+    Predicted,
     predict_states_nb,
 )
+from ctograph._kernels.state import TargetState
 from ctograph.constraints import Interval, Options, check
 from ctograph.graph import RoadGraph
 
 __all__ = [
+    "Limits",
+    "Predicted",
     "Prediction",
     "default_expansions",
     "default_frontier",
+    "default_limits",
     "predict",
     "predict_np",
     "predict_states_np",
@@ -72,6 +81,28 @@ def default_frontier(max_paths: int) -> int:
 def default_expansions(max_frontier: int) -> int:
     """Default expansion budget per target: ``2 * max_frontier``."""
     return EXPANSIONS_PER_SLOT * max_frontier
+
+
+def default_limits(max_paths: int) -> Limits:
+    """:class:`Limits` of ``max_paths`` points with the default frontier and budget
+    (twin of ``_kernels.prediction.default_limits``)."""
+    frontier = default_frontier(max_paths)
+    return Limits(max_paths, frontier, default_expansions(frontier))
+
+
+def empty_predicted(n_targets: int, max_paths: int) -> Predicted:
+    """An uninitialised :class:`Predicted` (twin of ``_kernels.prediction.empty_predicted``)."""
+    rows = n_targets * max_paths
+    return Predicted(
+        xy=np.empty((rows, 2)),
+        prob=np.empty(rows),
+        count=np.empty(n_targets, dtype=np.int64),
+        prev=np.empty(rows, dtype=np.int64),
+        next=np.empty(rows, dtype=np.int64),
+        offset=np.empty(rows),
+        mass=np.empty(n_targets),
+        exact=np.empty(n_targets, dtype=np.bool_),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,7 +198,7 @@ def predict(
     horizon : int
         h, number of steps ahead, >= 0.
     u_turns : bool, default True
-        Whether a target may turn back at a vertex of degree > 1 (SPEC.md 2).
+        Whether a target may turn back at a vertex of degree > 1 (docs/model.md §2).
     max_paths : int, default 64
         Cap on points kept per target, >= 1.
     backend : {"numba", "numpy"}, default "numba"
@@ -229,42 +260,13 @@ def predict(
     prev, nxt, offset, length = _check_state(state)
 
     n = prev.shape[0]
-    out = dict(
-        xy=np.empty((n * max_paths, 2)),
-        prob=np.empty(n * max_paths),
-        count=np.empty(n, dtype=np.int64),
-        prev=np.empty(n * max_paths, dtype=np.int64),
-        next=np.empty(n * max_paths, dtype=np.int64),
-        offset=np.empty(n * max_paths),
-        mass=np.empty(n),
-        exact=np.empty(n, dtype=np.bool_),
-    )
+    out = empty_predicted(n, max_paths)
+    targets = TargetState(prev, nxt, offset, length, np.zeros(n, dtype=np.int64))
+    limits = Limits(max_paths, max_frontier, max_expansions)
     kernel = predict_states_nb if backend == "numba" else predict_states_np
     distance = speed * horizon
-    kernel(
-        graph.xy,
-        graph.indptr,
-        graph.indices,
-        graph.lengths,
-        prev,
-        nxt,
-        offset,
-        length,
-        distance,
-        u_turns,
-        max_paths,
-        max_frontier,
-        max_expansions,
-        out["xy"],
-        out["prob"],
-        out["count"],
-        out["prev"],
-        out["next"],
-        out["offset"],
-        out["mass"],
-        out["exact"],
-    )
-    return Prediction(max_paths=max_paths, distance=distance, **out)
+    kernel(graph.csr, targets, distance, u_turns, limits, out)
+    return Prediction(max_paths=max_paths, distance=distance, **out._asdict())
 
 
 class _Bool:
@@ -324,7 +326,7 @@ class _Path:
 
 
 def _choices(indptr, indices, prev, vertex, u_turns):
-    """CSR slots a target arriving at ``vertex`` from ``prev`` may take (SPEC.md section 2)."""
+    """CSR slots a target arriving at ``vertex`` from ``prev`` may take (docs/model.md §2)."""
     slots = list(range(indptr[vertex], indptr[vertex + 1]))
     if u_turns or len(slots) == 1:
         return slots
@@ -375,35 +377,19 @@ def _enumerate(indptr, indices, lengths, root, u_turns, max_paths, max_frontier,
     return leaves, left_out, exact
 
 
-def predict_states_np(
-    xy,
-    indptr,
-    indices,
-    lengths,
-    prev,
-    nxt,
-    offset,
-    length,
-    distance,
-    u_turns,
-    max_paths,
-    max_frontier,
-    max_expansions,
-    out_xy,
-    out_prob,
-    out_count,
-    out_prev,
-    out_next,
-    out_offset,
-    out_mass,
-    out_exact,
-):
+def predict_states_np(graph, targets, distance, u_turns, limits, out):
     """Pure-Python twin of ``_kernels.prediction.predict_states_nb``: same arguments and output."""
-    for j in range(prev.shape[0]):
-        root = _Path(int(prev[j]), int(nxt[j]), length[j], offset[j], distance, 1.0, 0)
+    xy, indptr, indices, lengths = graph.xy, graph.indptr, graph.indices, graph.lengths
+    max_paths = limits.max_paths
+    for j in range(targets.prev.shape[0]):
+        root = _Path(
+            int(targets.prev[j]), int(targets.next[j]), targets.length[j], targets.offset[j],
+            distance, 1.0, 0,
+        )  # fmt: skip
         leaves, left_out, exact = _enumerate(
-            indptr, indices, lengths, root, u_turns, max_paths, max_frontier, max_expansions
-        )
+            indptr, indices, lengths, root, u_turns, max_paths, limits.max_frontier,
+            limits.max_expansions,
+        )  # fmt: skip
         probs = [leaf.prob for leaf in leaves]
         mass = 0.0
         for p in probs:  # in order, as the kernel does
@@ -415,65 +401,28 @@ def predict_states_np(
             s = leaf.offset + leaf.remaining
             f = s / leaf.length
             a, b = xy[leaf.prev], xy[leaf.next]
-            out_xy[base + k] = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f)
-            out_prob[base + k] = p
-            out_prev[base + k] = leaf.prev
-            out_next[base + k] = leaf.next
-            out_offset[base + k] = s
+            out.xy[base + k] = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f)
+            out.prob[base + k] = p
+            out.prev[base + k] = leaf.prev
+            out.next[base + k] = leaf.next
+            out.offset[base + k] = s
         pad = slice(base + len(leaves), base + max_paths)
-        out_xy[pad] = np.nan
-        out_prob[pad] = 0.0
-        out_prev[pad] = -1
-        out_next[pad] = -1
-        out_offset[pad] = np.nan
-        out_count[j] = len(leaves)
-        out_mass[j] = mass
-        out_exact[j] = exact
+        out.xy[pad] = np.nan
+        out.prob[pad] = 0.0
+        out.prev[pad] = -1
+        out.next[pad] = -1
+        out.offset[pad] = np.nan
+        out.count[j] = len(leaves)
+        out.mass[j] = mass
+        out.exact[j] = exact
 
 
-def predict_np(
-    xy,
-    indptr,
-    indices,
-    lengths,
-    prev,
-    nxt,
-    offset,
-    length,
-    distance,
-    u_turns,
-    max_paths,
-    out_xy,
-    out_prob,
-    out_count,
-):
+def predict_np(graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count):
     """Pure-Python twin of ``_kernels.prediction.predict_nb``: same arguments, same output.
 
-    Uses the default frontier capacity and expansion budget (:func:`default_frontier`,
-    :func:`default_expansions`).
+    Uses the default frontier capacity and expansion budget (:func:`default_limits`).
     """
-    n = prev.shape[0]
-    max_frontier = default_frontier(max_paths)
-    predict_states_np(
-        xy,
-        indptr,
-        indices,
-        lengths,
-        prev,
-        nxt,
-        offset,
-        length,
-        distance,
-        u_turns,
-        max_paths,
-        max_frontier,
-        default_expansions(max_frontier),
-        out_xy,
-        out_prob,
-        out_count,
-        np.empty(n * max_paths, dtype=np.int64),
-        np.empty(n * max_paths, dtype=np.int64),
-        np.empty(n * max_paths),
-        np.empty(n),
-        np.empty(n, dtype=np.bool_),
-    )
+    n = targets.prev.shape[0]
+    scratch = empty_predicted(n, max_paths)
+    out = scratch._replace(xy=out_xy, prob=out_prob, count=out_count)
+    predict_states_np(graph, targets, distance, u_turns, default_limits(max_paths), out)

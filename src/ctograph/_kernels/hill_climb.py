@@ -135,9 +135,8 @@ def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
         weights = work_f[end + 2 * reserved : end + 3 * reserved]
         if distance > 0.0:
             rows = predict_packed_nb(
-                graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next, tg.offset,
-                tg.length, distance, rules.u_turns, max_paths, pts, weights, first, counts,
-            )  # fmt: skip
+                graph, tg, distance, rules.u_turns, max_paths, pts, weights, first, counts
+            )
             unit = False
         else:  # targets do not move: the prediction is where they are
             for j in range(n_tgt):

@@ -1,4 +1,6 @@
-"""Compiled h-step prediction of target positions on the graph (twin of ``prediction.predict_np``).
+"""Compiled h-step prediction of target positions on the graph (docs/model.md §6.8).
+
+Twins: ``prediction.predict_states_np`` and ``prediction.predict_np``.
 
 A target in edge state (u, v, s) that travels exactly ``distance`` along the
 graph ends at one of finitely many points, one per sequence of branch choices
@@ -34,10 +36,10 @@ What is exact:
 - if something was discarded, every point returned is still a true leaf with
   its true path probability before renormalisation, but leaves under the
   discarded paths are missing, so the set kept may not be the most likely one.
-  ``out_exact`` is set when it provably still is: ``max_paths`` leaves were
+  ``exact`` is set when it provably still is: ``max_paths`` leaves were
   kept and no partial path left out (discarded or waiting) was more likely
   than the least likely leaf kept;
-- ``out_mass`` is the probability of the kept leaves before renormalisation.
+- ``mass`` is the probability of the kept leaves before renormalisation.
   Probabilities are renormalised (divided by it) whenever anything was left
   out, and are the exact products otherwise.
 
@@ -47,17 +49,54 @@ The arithmetic along an edge mirrors ``_kernels.targets.advance_nb``
 (``offset + remaining >= length`` reaches the vertex, ``remaining -= length -
 offset``), so a one-step prediction reproduces the motion kernel's end states
 bit for bit. Points are computed as in ``positions_nb``.
+
+What travels together is one record: the road graph is a
+:class:`~ctograph._kernels.state.Graph`, the targets a
+:class:`~ctograph._kernels.state.TargetState`, the three caps a
+:class:`Limits` and the per-point and per-target results a
+:class:`Predicted`.
 """
 
-import numpy as np
+from typing import NamedTuple
 
-from ctograph._kernels import jit
+import numpy as np
+from numba import njit
+
+from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels.state import TargetState
 
 #: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
 FRONTIER_PER_PATH = 8
 MIN_FRONTIER = 256
 #: Default expansion budget: ``EXPANSIONS_PER_SLOT * max_frontier``.
 EXPANSIONS_PER_SLOT = 2
+
+
+class Limits(NamedTuple):
+    """The caps of the search, per target (all passed by value: no arrays)."""
+
+    max_paths: int  #: points kept per target, >= 1 (and the row stride of :class:`Predicted`)
+    max_frontier: int  #: partial paths held at once, >= 1
+    max_expansions: int  #: expansions before paths are followed to a single leaf, >= 0
+
+
+class Predicted(NamedTuple):
+    """Where :func:`predict_states_nb` writes the prediction of M targets.
+
+    Target j's points are rows ``j * max_paths`` to ``j * max_paths +
+    count[j]`` of the per-point arrays, most likely first; the unused rows of
+    its block are padding (``prob = 0``, ``xy = offset = nan``, ``prev = next
+    = -1``).
+    """
+
+    xy: np.ndarray  #: (M * max_paths, 2) float64, predicted points, field units
+    prob: np.ndarray  #: (M * max_paths,) float64, their probabilities, summing to 1 per target
+    count: np.ndarray  #: (M,) int64, points of each target, in [1, max_paths]
+    prev: np.ndarray  #: (M * max_paths,) int64, from-vertex u of each point's edge
+    next: np.ndarray  #: (M * max_paths,) int64, to-vertex v
+    offset: np.ndarray  #: (M * max_paths,) float64, distance from u along u -> v, field units
+    mass: np.ndarray  #: (M,) float64, kept probability before renormalisation
+    exact: np.ndarray  #: (M,) bool, whether the kept points are certainly a most-likely set
 
 
 @jit
@@ -70,6 +109,33 @@ def default_frontier(max_paths):
 def default_expansions(max_frontier):
     """Default expansion budget for a frontier of ``max_frontier``: ``2 * max_frontier``."""
     return EXPANSIONS_PER_SLOT * max_frontier
+
+
+@jit
+def default_limits(max_paths):
+    """:class:`Limits` of ``max_paths`` points with the default frontier and budget."""
+    frontier = default_frontier(max_paths)
+    return Limits(max_paths, frontier, default_expansions(frontier))
+
+
+@jit
+def empty_predicted(n_targets, max_paths):
+    """An uninitialised :class:`Predicted` for ``n_targets`` targets of ``max_paths`` rows each."""
+    rows = n_targets * max_paths
+    return Predicted(
+        np.empty((rows, 2), dtype=np.float64),
+        np.empty(rows, dtype=np.float64),
+        np.empty(n_targets, dtype=np.int64),
+        np.empty(rows, dtype=np.int64),
+        np.empty(rows, dtype=np.int64),
+        np.empty(rows, dtype=np.float64),
+        np.empty(n_targets, dtype=np.float64),
+        np.empty(n_targets, dtype=np.bool_),
+    )
+
+
+#: Per-leaf helpers are inlined: a call passing the record would reference-count its arrays.
+_inline = njit(inline="always", **JIT_OPTIONS)
 
 
 @jit
@@ -155,21 +221,28 @@ def _first_choice(indptr, indices, prev, vertex, u_turns):
     return start, degree - 1
 
 
-@jit
-def _write_point(xy, u, v, edge_length, s, p, k, out_xy, out_prob, out_prev, out_next, out_offset):
-    """Write the point at ``s`` along edge u -> v, with probability ``p``, into row ``k``."""
+@_inline
+def _write_point(xy, u, v, edge_length, s, p, k, out):
+    """Write the point at ``s`` along edge u -> v, with probability ``p``, into row ``k`` of
+    the :class:`Predicted` ``out``."""
     f = s / edge_length
-    out_xy[k, 0] = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
-    out_xy[k, 1] = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
-    out_prev[k] = u
-    out_next[k] = v
-    out_offset[k] = s
-    out_prob[k] = p
+    out.xy[k, 0] = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
+    out.xy[k, 1] = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
+    out.prev[k] = u
+    out.next[k] = v
+    out.offset[k] = s
+    out.prob[k] = p
 
 
 @jit
-def _sort_points(base, count, out_xy, out_prob, out_prev, out_next, out_offset):
-    """Stable insertion sort of rows ``base .. base + count`` by probability, descending."""
+def _sort_points(base, count, out):
+    """Stable insertion sort of rows ``base .. base + count`` of ``out`` by probability,
+    descending."""
+    out_xy = out.xy
+    out_prob = out.prob
+    out_prev = out.prev
+    out_next = out.next
+    out_offset = out.offset
     for i in range(base + 1, base + count):
         k = i
         while k > base and out_prob[k - 1] < out_prob[k]:
@@ -183,73 +256,53 @@ def _sort_points(base, count, out_xy, out_prob, out_prev, out_next, out_offset):
 
 
 @jit
-def predict_states_nb(
-    xy,
-    indptr,
-    indices,
-    lengths,
-    prev,
-    nxt,
-    offset,
-    length,
-    distance,
-    u_turns,
-    max_paths,
-    max_frontier,
-    max_expansions,
-    out_xy,
-    out_prob,
-    out_count,
-    out_prev,
-    out_next,
-    out_offset,
-    out_mass,
-    out_exact,
-):
+def predict_states_nb(graph, targets, distance, u_turns, limits, out):
     """Predicted points, their edge states and diagnostics, for M targets.
 
     Target j's results occupy rows ``j * max_paths`` to ``j * max_paths +
-    out_count[j]`` of the per-point outputs, most likely first; the unused rows
+    out.count[j]`` of the per-point outputs, most likely first; the unused rows
     of its block are filled with ``prob = 0``, ``xy = offset = nan`` and
     ``prev = next = -1``. Input is assumed valid (see ``prediction.predict``).
 
     Parameters
     ----------
-    xy : ndarray of shape (V, 2), float64
-        Vertex coordinates, field units.
-    indptr, indices, lengths : ndarray
-        CSR road graph (see :class:`ctograph.graph.RoadGraph`).
-    prev, nxt : ndarray of shape (M,), int64
-        Each target's edge u -> v.
-    offset, length : ndarray of shape (M,), float64
-        Distance from u along u -> v, in [0, length), and the edge length, field units.
+    graph : Graph
+        The road graph in CSR form (:class:`ctograph._kernels.state.Graph`).
+    targets : TargetState
+        The M targets' edge states u -> v at offset s (``prev``, ``next``,
+        ``offset``, ``length``; ``decisions`` is not read).
     distance : float
         Distance every target travels, >= 0, field units (RV * h).
     u_turns : bool
         Whether a target may turn back at a vertex of degree > 1.
-    max_paths : int
-        Cap on the points kept per target, >= 1.
-    max_frontier : int
-        Cap on the partial paths held at once per target, >= 1.
-    max_expansions : int
-        Expansions per target, >= 0, after which each partial path taken out is
-        followed along its first allowed choices to a single leaf.
-    out_xy : ndarray of shape (M * max_paths, 2), float64
-        Predicted points, field units; written.
-    out_prob : ndarray of shape (M * max_paths,), float64
-        Their probabilities, summing to 1 per target; written.
-    out_count : ndarray of shape (M,), int64
-        Number of points of each target, in [1, max_paths]; written.
-    out_prev, out_next : ndarray of shape (M * max_paths,), int64
-        Edge u -> v each point lies on; written.
-    out_offset : ndarray of shape (M * max_paths,), float64
-        Distance of each point from u along u -> v, in [0, length); written.
-    out_mass : ndarray of shape (M,), float64
-        Sum of the kept path probabilities before renormalisation; written.
-    out_exact : ndarray of shape (M,), bool
-        Whether the kept points are certainly a most-likely set (all of them
-        when at most ``max_paths`` exist); written.
+    limits : Limits
+        ``max_paths`` (>= 1) points kept per target, ``max_frontier`` (>= 1)
+        partial paths held at once, ``max_expansions`` (>= 0) expansions per
+        target after which each partial path taken out is followed along its
+        first allowed choices to a single leaf.
+    out : Predicted
+        Written: arrays of ``M * max_paths`` rows per point and M per target
+        (see :class:`Predicted` for shapes and units).
     """
+    xy = graph.xy
+    indptr = graph.indptr
+    indices = graph.indices
+    lengths = graph.lengths
+    prev = targets.prev
+    nxt = targets.next
+    offset = targets.offset
+    length = targets.length
+    max_paths = limits.max_paths
+    max_frontier = limits.max_frontier
+    max_expansions = limits.max_expansions
+    out_xy = out.xy
+    out_prob = out.prob
+    out_count = out.count
+    out_prev = out.prev
+    out_next = out.next
+    out_offset = out.offset
+    out_mass = out.mass
+    out_exact = out.exact
     # The frontier: node slots holding partial paths (the n_* fields), a best-first heap
     # of them (``best``, positions ``at_best``) and, from the first time the frontier is
     # full, a worst-first heap of the same nodes (``worst``, ``at_worst``), so that both
@@ -316,20 +369,7 @@ def predict_states_nb(
                     edge_length = lengths[slot]
                     off = 0.0
             if not off + remaining >= edge_length:  # it ends on this edge: a leaf
-                _write_point(
-                    xy,
-                    u,
-                    v,
-                    edge_length,
-                    off + remaining,
-                    p,
-                    base + count,
-                    out_xy,
-                    out_prob,
-                    out_prev,
-                    out_next,
-                    out_offset,
-                )
+                _write_point(xy, u, v, edge_length, off + remaining, p, base + count, out)
                 count += 1
                 continue
             expansions += 1
@@ -379,7 +419,7 @@ def predict_states_nb(
                     _sift_up(worst, at_worst, size, n_prob, n_seq, False)
                 size += 1
         if expansions >= max_expansions:  # walked leaves may be out of order
-            _sort_points(base, count, out_xy, out_prob, out_prev, out_next, out_offset)
+            _sort_points(base, count, out)
         mass = 0.0
         for i in range(count):
             mass += out_prob[base + i]
@@ -407,32 +447,19 @@ def predict_states_nb(
 
 
 @jit
-def predict_nb(
-    xy,
-    indptr,
-    indices,
-    lengths,
-    prev,
-    nxt,
-    offset,
-    length,
-    distance,
-    u_turns,
-    max_paths,
-    out_xy,
-    out_prob,
-    out_count,
-):
-    """Predicted points of M targets after travelling ``distance`` (SPEC.md section 6, hchp).
+def predict_nb(graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count):
+    """Predicted points of M targets after travelling ``distance`` (docs/model.md §6.7, §6.8).
 
     :func:`predict_states_nb` with the default frontier capacity and expansion
-    budget, keeping only points, probabilities and counts. Input is assumed
-    valid (see ``prediction.predict``).
+    budget (:func:`default_limits`), keeping only points, probabilities and
+    counts. Input is assumed valid (see ``prediction.predict``).
 
     Parameters
     ----------
-    xy, indptr, indices, lengths, prev, nxt, offset, length, distance, u_turns, max_paths
+    graph, targets, distance, u_turns
         As in :func:`predict_states_nb`.
+    max_paths : int
+        Cap on the points kept per target, >= 1.
     out_xy : ndarray of shape (M * max_paths, 2), float64
         Target j's points in rows ``j * max_paths`` to ``j * max_paths +
         out_count[j]``, most likely first, field units; unused rows nan. Written.
@@ -441,36 +468,19 @@ def predict_nb(
     out_count : ndarray of shape (M,), int64
         Number of points of each target, in [1, max_paths]. Written.
     """
-    n = prev.shape[0]
-    max_frontier = default_frontier(max_paths)
-    out_prev = np.empty(n * max_paths, dtype=np.int64)
-    out_next = np.empty(n * max_paths, dtype=np.int64)
-    out_offset = np.empty(n * max_paths, dtype=np.float64)
-    out_mass = np.empty(n, dtype=np.float64)
-    out_exact = np.empty(n, dtype=np.bool_)
-    predict_states_nb(
-        xy,
-        indptr,
-        indices,
-        lengths,
-        prev,
-        nxt,
-        offset,
-        length,
-        distance,
-        u_turns,
-        max_paths,
-        max_frontier,
-        default_expansions(max_frontier),
+    n = targets.prev.shape[0]
+    rows = n * max_paths
+    out = Predicted(
         out_xy,
         out_prob,
         out_count,
-        out_prev,
-        out_next,
-        out_offset,
-        out_mass,
-        out_exact,
+        np.empty(rows, dtype=np.int64),
+        np.empty(rows, dtype=np.int64),
+        np.empty(rows, dtype=np.float64),
+        np.empty(n, dtype=np.float64),
+        np.empty(n, dtype=np.bool_),
     )
+    predict_states_nb(graph, targets, distance, u_turns, default_limits(max_paths), out)
 
 
 #: Targets predicted at a time by :func:`predict_packed_nb` (bounds its scratch).
@@ -479,21 +489,7 @@ PACK_BLOCK = 256
 
 @jit
 def predict_packed_nb(
-    xy,
-    indptr,
-    indices,
-    lengths,
-    prev,
-    nxt,
-    offset,
-    length,
-    distance,
-    u_turns,
-    max_paths,
-    out_xy,
-    out_prob,
-    out_first,
-    out_count,
+    graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_first, out_count
 ):
     """:func:`predict_nb` with the targets' points stored one after another, no padding.
 
@@ -507,8 +503,10 @@ def predict_packed_nb(
 
     Parameters
     ----------
-    xy, indptr, indices, lengths, prev, nxt, offset, length, distance, u_turns, max_paths
+    graph, targets, distance, u_turns
         As in :func:`predict_states_nb`.
+    max_paths : int
+        Cap on the points kept per target, >= 1.
     out_xy : ndarray of shape (R, 2), float64, R >= sum of the counts (M * max_paths always is)
         Predicted points, field units; the first ``sum(out_count)`` rows written.
     out_prob : ndarray of shape (R,), float64
@@ -523,45 +521,24 @@ def predict_packed_nb(
     int
         Rows written, ``sum(out_count)``.
     """
-    n = prev.shape[0]
+    n = targets.prev.shape[0]
     block = min(PACK_BLOCK, n)
-    rows = block * max_paths
-    max_frontier = default_frontier(max_paths)
-    expansions = default_expansions(max_frontier)
-    b_xy = np.empty((rows, 2), dtype=np.float64)
-    b_prob = np.empty(rows, dtype=np.float64)
-    b_count = np.empty(block, dtype=np.int64)
-    b_prev = np.empty(rows, dtype=np.int64)
-    b_next = np.empty(rows, dtype=np.int64)
-    b_offset = np.empty(rows, dtype=np.float64)
-    b_mass = np.empty(block, dtype=np.float64)
-    b_exact = np.empty(block, dtype=np.bool_)
+    limits = default_limits(max_paths)
+    b = empty_predicted(block, max_paths)
     cursor = 0
     for lo in range(0, n, block):
         hi = min(lo + block, n)
-        predict_states_nb(
-            xy,
-            indptr,
-            indices,
-            lengths,
-            prev[lo:hi],
-            nxt[lo:hi],
-            offset[lo:hi],
-            length[lo:hi],
-            distance,
-            u_turns,
-            max_paths,
-            max_frontier,
-            expansions,
-            b_xy,
-            b_prob,
-            b_count,
-            b_prev,
-            b_next,
-            b_offset,
-            b_mass,
-            b_exact,
+        part = TargetState(
+            targets.prev[lo:hi],
+            targets.next[lo:hi],
+            targets.offset[lo:hi],
+            targets.length[lo:hi],
+            targets.decisions[lo:hi],
         )
+        predict_states_nb(graph, part, distance, u_turns, limits, b)
+        b_xy = b.xy
+        b_prob = b.prob
+        b_count = b.count
         for j in range(hi - lo):
             c = b_count[j]
             out_first[lo + j] = cursor

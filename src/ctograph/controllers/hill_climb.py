@@ -197,9 +197,7 @@ def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
         points = np.empty((m * max_paths, 2))
         weights = np.empty(m * max_paths)
         counts = np.empty(m, dtype=np.int64)
-        predict_np(graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next,
-                   tg.offset, tg.length, distance, rules.u_turns, max_paths, points, weights,
-                   counts)  # fmt: skip
+        predict_np(graph, tg, distance, rules.u_turns, max_paths, points, weights, counts)
         first = strided_first(m, max_paths)
     else:
         points, weights, counts = targets, np.ones(m), np.ones(m, dtype=np.int64)
