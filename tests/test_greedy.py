@@ -10,7 +10,7 @@ from ctograph import targets
 from ctograph._kernels import greedy as kernels
 from ctograph._kernels.state import State, new_work
 from ctograph.config import ConfigError, Scenario
-from ctograph.controllers import StateView, available, make
+from ctograph.controllers import StateView, available, greedy, make
 from ctograph.controllers.compiled import rules_of
 from ctograph.controllers.greedy import GreedyPredictive, schedule
 from ctograph.graph import from_edges
@@ -23,15 +23,31 @@ NAME = "greedy-predictive"
 VARIANTS = [
     {},
     {"track": False},
-    {"static": False, "pairs": False},
-    {"travel": False, "stay": False, "local_sweeps": 0},
-    {"idle": "stay", "commit": 0.0, "swap_sweeps": 2},
-    {"idle": "keep", "anchor": "likely", "aim": 0.5},
+    {"pairs": False},
+    {"travel": False, "local_sweeps": 0},
+    {"idle": "stay", "commit": 0.0, "swap_sweeps": 0},
+    {"idle": "keep", "commit": 3.0},
     {"max_paths": 1, "n_samples": 1, "horizon": 1},
-    {"spacing": "geometric", "discount": 0.9, "tail_weight": 0.5, "lookahead": 6},
-    {"max_moves": 0, "max_partners": 2, "reach": 0.5, "candidate_times": 0, "n_top": 2},
-    {"track": False, "static": False, "stay": False},
+    {"discount": 0.9, "horizon_scale": 1.0, "n_samples": 10},
+    {"max_moves": 0, "local_sweeps": 4},
+    {"track": False, "pairs": False, "max_moves": 1},
 ]
+
+#: Former parameters, now constants of ``_kernels.greedy`` (docs/planner.md, "Fixed settings").
+FIXED = {
+    "tail_weight": ("TAIL_WEIGHT", 1.0),
+    "spacing": ("SPACING", "uniform"),
+    "anchor": ("ANCHOR", "centroid"),
+    "max_partners": ("MAX_PARTNERS", 0),
+    "n_top": ("N_TOP", 1),
+    "candidate_times": ("CANDIDATE_TIMES", 1),
+    "reach": ("REACH", 0.0),
+    "keep_radius": ("KEEP_RADIUS", 0.5),
+    "lookahead": ("LOOKAHEAD", 0),
+    "aim": ("AIM", 1.0),
+    "stay": ("STAY_MOVE", True),
+    "static": ("STATIC", True),
+}
 
 
 def _state(prev, nxt, offset, graph):
@@ -90,13 +106,21 @@ def test_registered_with_documented_parameters():
         make(NAME, idle="wander")
 
 
+@pytest.mark.parametrize("name", sorted(FIXED))
+def test_fixed_settings_are_constants_not_parameters(name):
+    constant, value = FIXED[name]
+    assert getattr(kernels, constant) == value
+    assert constant in GreedyPredictive.__doc__
+    with pytest.raises(ConfigError, match=name):
+        make(NAME, **{name: value})
+
+
 def test_horizon_and_parameter_vector():
     ctrl = make(NAME)
     base = Scenario()
     scale = ctrl.params["horizon_scale"]
     assert ctrl.horizon(base) == math.ceil(scale * 15.0)
     assert make(NAME, horizon_scale=1.0).horizon(base.replace(update_rate=0.05)) == 20  # P
-    assert make(NAME, horizon_scale=1.0, lookahead=8).horizon(base.replace(update_rate=0.05)) == 28
     assert make(NAME, horizon=7).horizon(base) == 7
     v = ctrl.params_record(base)
     steps, weights = v.steps, v.weights
@@ -105,10 +129,17 @@ def test_horizon_and_parameter_vector():
     assert np.all(weights >= 0)
 
 
-@pytest.mark.parametrize("spacing", ["uniform", "geometric"])
+def test_schedule_of_the_base_configuration():
+    # docs/model.md §6.9: H = 30, P = 4, 6 samples, discount 0.95
+    steps, weights, windows = schedule(30, 6, 4, 0.95)
+    assert steps.tolist() == [3, 8, 13, 18, 23, 28]
+    assert weights.tolist() == [290, 224, 173, 134, 104, 80]
+    assert windows.tolist() == [0, 1, 2, 3, 3, 4, 5]
+
+
 @pytest.mark.parametrize(("horizon", "n_samples", "period"), [(24, 6, 4), (5, 8, 1), (40, 7, 20)])
-def test_schedule_blocks_cover_the_horizon(spacing, horizon, n_samples, period):
-    steps, weights, windows = schedule(horizon, n_samples, period, spacing=spacing)
+def test_schedule_blocks_cover_the_horizon(horizon, n_samples, period):
+    steps, weights, windows = schedule(horizon, n_samples, period)
     n = min(n_samples, horizon)
     assert steps.shape == weights.shape == (n,)
     # undiscounted: the weights add up to one unit per step of the horizon
@@ -118,10 +149,10 @@ def test_schedule_blocks_cover_the_horizon(spacing, horizon, n_samples, period):
     assert np.all((0 <= windows) & (windows < n))
 
 
-def test_schedule_discount_and_tail():
-    _, w, _ = schedule(8, 8, 4, discount=0.5, tail_weight=0.0)
+def test_schedule_discount():
+    _, w, _ = schedule(8, 8, 4, discount=0.5)
     q = kernels.WEIGHT_QUANT
-    assert w.tolist() == [q, q // 2, q // 4, q // 8, 0, 0, 0, 0]
+    assert w.tolist() == [q, q // 2, q // 4, q // 8, q // 16, q // 32, q // 64, 0]  # 0.5: to even
 
 
 # ------------------------------------------------------------------------ kernel vs twin
@@ -140,6 +171,66 @@ def test_kernel_matches_twin_on_random_states(params):
         a, b = plan_both(g, state, observers, destinations, scenario, **params)
         assert np.array_equal(a, b)
         assert _inside(a, 150.0, 150.0)
+
+
+@pytest.mark.parametrize(
+    "pair",
+    [
+        ("collect_points_nb", "collect_points_np"),
+        ("head_nb", "head_np"),
+        ("fixed_points_nb", "fixed_points_np"),
+        ("anchors_nb", "anchors_np"),
+        ("plan_points_nb", "plan_points_np"),
+        ("plan_greedy_nb", "plan_greedy_np"),
+    ],
+)
+def test_twins_have_their_kernels_signatures(pair):
+    kernel = getattr(kernels, pair[0]).py_func.__code__
+    twin = getattr(greedy, pair[1]).__code__
+    n = kernel.co_argcount
+    assert twin.co_argcount == n and twin.co_varnames[:n] == kernel.co_varnames[:n]
+
+
+def _points_of_a_world(seed, **params):
+    scenario = Scenario(n_observers=5, n_targets=7, n_vertices=14, update_rate=0.5)
+    world = World.build(scenario, seed)
+    p = GreedyPredictive(**params).params_record(scenario)
+    m = scenario.n_targets
+    cap = p.steps.shape[0] * m * p.max_paths
+    outs = []
+    for collect in (kernels.collect_points_nb, greedy.collect_points_np):
+        pts = kernels.Points(np.full(cap, 7.0), np.full(cap, 7.0),
+                             *(np.full(cap, 7, np.int64) for _ in range(4)))  # fmt: skip
+        ax, ay = np.full(p.steps.shape[0] * m, 7.0), np.full(p.steps.shape[0] * m, 7.0)
+        n = collect(p, world.targets, world.graph.csr, rules_of(scenario), pts, ax, ay)
+        outs.append((n, pts, ax, ay))
+    return scenario, p, outs
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_collected_points_and_fixed_goals_match_the_twin(seed):
+    scenario, p, ((n, pts, ax, ay), (n2, pts2, ax2, ay2)) = _points_of_a_world(seed)
+    assert n == n2 > 0
+    for a, b in zip(pts, pts2, strict=True):
+        assert np.array_equal(a, b)
+    assert np.array_equal(ax, ax2) and np.array_equal(ay, ay2)
+    head = kernels.head_nb(pts, n)
+    r2 = scenario.sensor_range**2
+    m, n_blocks = scenario.n_targets, p.steps.shape[0]
+    size = n + m * (m - 1) // 2
+    fixed = []
+    for fn in (kernels.fixed_points_nb, greedy.fixed_points_np):
+        cx, cy = np.full(size, 7.0), np.full(size, 7.0)
+        fixed.append((fn(head, n_blocks, m, True, r2, cx, cy), cx, cy))
+    assert fixed[0][0] == fixed[1][0] > 0
+    assert np.array_equal(fixed[0][1], fixed[1][1]) and np.array_equal(fixed[0][2], fixed[1][2])
+    anchors = []
+    for fn in (kernels.anchors_nb, greedy.anchors_np):
+        first, second = np.full(m * (m + 1) // 2, 7), np.full(m * (m + 1) // 2, 7)
+        anchors.append((fn(ax, ay, m, p.window_blocks[0], True, r2, first, second), first, second))
+    assert anchors[0][0] == anchors[1][0] >= m
+    assert np.array_equal(anchors[0][1], anchors[1][1])
+    assert np.array_equal(anchors[0][2], anchors[1][2])
 
 
 @pytest.mark.parametrize(

@@ -1,14 +1,15 @@
 """Compiled receding-horizon greedy planner ``greedy-predictive`` (twin: ``controllers.greedy``).
 
-One planning call, at an update step, gives each observer one *move*: a rule
-for where it flies over the next H steps (H the horizon).
+The planner of docs/model.md §6.9. One planning call, at an update step,
+gives each observer one *move*: a rule for where it flies over the next H
+steps (H the horizon).
 
 - **Track** an anchor, a target or the midpoint of two close targets: at the
   start of each update window (every P steps, P the update period) fly
-  straight, at ``observer_speed``, toward the anchor's predicted position a
-  little into that window (``aim``) and wait there if early. Only the first
-  window's destination is sent now; the later windows are what the next plans
-  will send if they keep the anchor, so that a horizon longer than P values
+  straight, at ``observer_speed``, toward the anchor's predicted position at
+  the end of that window and wait there if early. Only the first window's
+  destination is sent now; the later windows are what the next plans will
+  send if they keep the anchor, so that a horizon longer than P values
   following a target rather than parking where it was.
 - **Go to** a fixed point, a target's likely point or the midpoint of a close
   pair, or the observer's own position (*stay*) or its current destination
@@ -33,26 +34,25 @@ Steps of one call:
    weight in ``params``, see ``controllers.greedy.schedule``), each target's
    points after travelling ``RV * step_b`` along the graph, at most
    ``max_paths``, most likely first, probabilities quantised to integers
-   (``QUANT`` per unit) and multiplied by the block weight. Every score is an
-   integer sum from here on, so it does not depend on the order of summation
-   and the NumPy twin agrees exactly. A target's anchor position at block b
-   is the centroid of its points weighted by probability (``CENTROID``) or
-   its most likely point (``LIKELY``).
-2. **Goals.** Anchors: every target and, with ``pairs``, two targets whose
-   anchor positions in the first window are within 2 SR (each target with at
-   most ``max_partners`` nearest partners, 0 = all). Fixed points
-   (``static``): every target's ``n_top`` most likely points at
-   ``candidate_times`` blocks spread evenly, and with ``pairs`` the midpoints
-   of the most likely mid-horizon points of two targets within 2 SR.
+   (``QUANT`` per unit) and multiplied by the block weight: a :class:`Points`
+   set. Every score is an integer sum from here on, so it does not depend on
+   the order of summation and the NumPy twin agrees exactly. A target's
+   anchor position at block b is the centroid of its points weighted by
+   probability (its most likely point if none has weight).
+2. **Goals** (a :class:`Goals` record). Anchors: every target and, with
+   ``pairs``, two targets whose anchor positions in the first window are
+   within 2 SR. Fixed points: every target's most likely point at the middle
+   block and, with ``pairs``, the midpoints of the most likely middle-block
+   points of two targets within 2 SR.
 3. **Moves.** Per observer, the tracking and fixed-point moves whose first
-   destination is among the ``max_moves`` nearest (0 = all) and within
-   ``reach * (v * step_last + SR)`` (0 = any distance), then stay (if
-   ``stay``) and keep. A move that keeps (its first destination within
-   ``keep_radius * SR`` of the current destination) gets a bonus of
-   ``commit`` target-steps when it gains anything, against churn.
+   destination is among the ``max_moves`` nearest (0 = all), then stay and
+   keep. A move that keeps (its first destination within ``KEEP_RADIUS * SR``
+   of the current destination) gets a bonus of ``commit`` target-steps when it
+   gains anything, against churn.
 4. **Cover lists.** For each move, the predicted points within SR of the
    observer at each block (``travel``: where the flight has got to; else as
-   if it were at the first destination at once), found on a uniform grid.
+   if it were at the first destination at once), found on a uniform
+   :class:`Grid`.
 5. **Greedy.** Repeatedly give a not yet served observer the move of largest
    marginal gain (first in (observer, move) order among equals), until all
    have one or none gains. Gains are kept exact through an inverse index.
@@ -77,7 +77,7 @@ import numpy as np
 from numba import njit
 
 from ctograph._kernels import JIT_OPTIONS, jit
-from ctograph._kernels.prediction import default_expansions, default_frontier, predict_states_nb
+from ctograph._kernels.prediction import default_limits, empty_predicted, predict_states_nb
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
 QUANT = 65536.0
@@ -88,40 +88,97 @@ CELL_PER_RANGE = 1.0
 #: Relative margin of the grid lookup's reach over SR (far above rounding error).
 SPAN_MARGIN = 1e-9
 
+#: What an idle observer does (``GreedyParams.idle``): keep its destination, stay, seek.
 KEEP = 0
 STAY = 1
 SEEK = 2
 
-CENTROID = 0
-LIKELY = 1
+# Settings that were parameters and are fixed now, because the ablations found no gain in
+# changing them. Each figure is the alternative's mean rho minus the default's, pooled over
+# the 13 distinct Table 1 scenarios x seeds 0..19 with its 95% CI, then the number of the
+# 15 columns significantly worse / better (docs/planner.md, "Fixed settings"). Where the
+# code implements only the fixed value, the constant records the choice.
+#: Factor of the steps after the next update in the block weights: none
+#: (``tail_weight=0.5``: -0.001 ± 0.001, 2 / 0).
+TAIL_WEIGHT = 1.0
+#: Sample blocks of equal length (``geometric`` growth: -0.004 ± 0.001, 11 / 0).
+SPACING = "uniform"
+#: A tracked target is the centroid of its predicted points, its most likely point if no
+#: point has weight (``likely``: -0.002 ± 0.001, 4 / 0).
+ANCHOR = "centroid"
+#: Pair anchors with every partner within 2 SR (at most 2 nearest: -0.001 ± 0.001, 7 / 0).
+MAX_PARTNERS = 0
+#: Fixed points per target: its most likely point (3: -0.001 ± 0.001, 0 / 0).
+N_TOP = 1
+#: Sample blocks whose points are fixed points: the middle one (all: -0.006 ± 0.001, 11 / 0).
+CANDIDATE_TIMES = 1
+#: Moves to any distance (only within 0.5 (v H + SR): -0.005 ± 0.001, 10 / 0).
+REACH = 0.0
+#: A move keeps to the current destination if it heads within this fraction of SR of it
+#: (0.25: -0.000 ± 0.001, 1 / 0; 1.0: -0.001 ± 0.001, 3 / 0).
+KEEP_RADIUS = 0.5
+#: Steps the automatic horizon reaches beyond the next update (8: +0.000 ± 0.000, 0 / 0).
+LOOKAHEAD = 0
+#: How far into each update window a tracking move aims, fraction of P
+#: (0.5: -0.001 ± 0.001, 1 / 0).
+AIM = 1.0
+#: Staying where it is is a move of every observer (without: -0.000 ± 0.001, 0 / 0).
+STAY_MOVE = True
+#: Fixed points are moves, not only seek targets (without: -0.000 ± 0.001, 1 / 1).
+STATIC = True
 
 
 class GreedyParams(NamedTuple):
     """Parameters of ``greedy-predictive`` (built by ``GreedyPredictive.params_record``)."""
 
-    max_paths: int  #: predicted points kept per target and block, >= 1
-    speed: float  #: observer speed v, field units per step
-    stay: bool  #: staying is a move
-    travel: bool  #: score along the flight (else as if at the first destination at once)
-    pairs: bool  #: pair anchors and midpoints
-    local_sweeps: int  #: one-observer local search sweeps, >= 0
-    idle: int  #: KEEP, STAY or SEEK
-    n_top: int  #: fixed points per target and candidate block, >= 1
-    candidate_times: int  #: candidate blocks for fixed points, spread evenly (0: all)
     horizon: float  #: H, steps (the distance scale of SEEK)
     period: int  #: P, update period, steps, >= 1
-    anchor: int  #: CENTROID or LIKELY
-    track: bool  #: tracking moves
-    static: bool  #: fixed-point moves
-    commit: float  #: bonus of a move that keeps to the current destination, target-steps
-    keep_radius: float  #: "keeps to" radius, fraction of SR
-    reach: float  #: moves only to first destinations within reach * (v step_last + SR) (0: any)
-    max_partners: int  #: pair anchors per target, nearest first (0: all within 2 SR)
-    max_moves: int  #: tracking and fixed-point moves per observer, nearest first (0: all)
-    swap_sweeps: int  #: two-observer swap sweeps, >= 0
+    speed: float  #: observer speed v, field units per step
     steps: np.ndarray  #: (S,) int64, the step each sample block stands for, increasing
     weights: np.ndarray  #: (S,) int64, each block's integer weight
     window_blocks: np.ndarray  #: (W,) int64, the block each update window aims at
+    max_paths: int  #: predicted points kept per target and block, >= 1
+    track: bool  #: tracking moves
+    pairs: bool  #: pair anchors and midpoints
+    max_moves: int  #: tracking and fixed-point moves per observer, nearest first (0: all)
+    travel: bool  #: score along the flight (else as if at the first destination at once)
+    commit: float  #: bonus of a move that keeps to the current destination, target-steps
+    local_sweeps: int  #: one-observer local search sweeps, >= 0
+    swap_sweeps: int  #: two-observer swap sweeps, >= 0
+    idle: int  #: KEEP, STAY or SEEK
+
+
+class Points(NamedTuple):
+    """Weighted predicted target points, in (block, target, rank) order; P points."""
+
+    px: np.ndarray  #: (P,) float64, x, field units
+    py: np.ndarray  #: (P,) float64, y, field units
+    pw: np.ndarray  #: (P,) int64, weight: quantised probability x block weight, >= 0
+    pb: np.ndarray  #: (P,) int64, sample block
+    pj: np.ndarray  #: (P,) int64, target
+    pr: np.ndarray  #: (P,) int64, rank among the target's points at the block, 0 = most likely
+
+
+class Grid(NamedTuple):
+    """The points bucketed by (block, cell) of a uniform grid over the field."""
+
+    cell: float  #: cell side, field units
+    nx: int  #: cells along x
+    ny: int  #: cells along y
+    start: np.ndarray  #: (n_blocks * nx * ny + 1,) int64, bucket offsets into ``order``
+    order: np.ndarray  #: (P,) int64, point indices, bucket after bucket
+
+
+class Goals(NamedTuple):
+    """The goals that moves share: anchors to track and fixed points to go to."""
+
+    ax: np.ndarray  #: (n_blocks * M,) float64, anchor x of target j at block b, index b M + j
+    ay: np.ndarray  #: (n_blocks * M,) float64, anchor y
+    n_targets: int  #: M
+    first: np.ndarray  #: (A,) int64, each tracking move's target
+    second: np.ndarray  #: (A,) int64, its second target (-1: a single target)
+    cx: np.ndarray  #: (C,) float64, fixed points' x, field units
+    cy: np.ndarray  #: (C,) float64, fixed points' y, field units
 
 
 #: Small per-move helpers are inlined into their callers.
@@ -129,45 +186,59 @@ inline = njit(inline="always", **JIT_OPTIONS)
 
 
 @jit
-def collect_points_nb(
-    xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, target_speed, u_turns,
-    steps, weights, n_blocks, max_paths, anchor, px, py, pw, pb, pj, pr, ax, ay,
-):  # fmt: skip
+def head_nb(pts, n):
+    """The first ``n`` points of ``pts`` (views)."""
+    return Points(pts.px[:n], pts.py[:n], pts.pw[:n], pts.pb[:n], pts.pj[:n], pts.pr[:n])
+
+
+@jit
+def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     """Predicted points of every target at every sample block, with integer weights.
 
-    Points come out in (block, target, rank) order, ranks most likely first;
-    points whose quantised probability is 0 are left out. ``px`` ... ``pr``
-    have room for ``n_blocks * M * max_paths`` points: x, y, weight, block,
-    target, rank. ``ax``, ``ay`` (n_blocks * M,) receive each target's anchor
-    position per block, at index ``b * M + j``: the centroid of its points
-    weighted by the quantised probabilities (summed in rank order), or its
-    most likely point.
+    Parameters
+    ----------
+    params : GreedyParams
+        Its ``steps``, ``weights`` and ``max_paths`` are read.
+    targets : TargetState
+        The M targets' edge states.
+    graph : Graph
+        The road graph.
+    rules : Rules
+        Its ``target_speed`` and ``u_turns`` are read.
+    pts : Points
+        Room for ``n_blocks * M * max_paths`` points; the first n are written,
+        in (block, target, rank) order, ranks most likely first; points whose
+        quantised probability is 0 are left out.
+    ax, ay : ndarray of shape (n_blocks * M,), float64
+        Written: each target's anchor position per block, at index ``b * M +
+        j``: the centroid of its points weighted by the quantised
+        probabilities (summed in rank order), or its most likely point if
+        none has weight. Field units.
 
     Returns
     -------
     int
-        Number of points written.
+        n, the number of points written.
     """
-    m = tprev.shape[0]
-    rows = m * max_paths
-    oxy = np.empty((rows, 2))
-    oprob = np.empty(rows)
-    ocount = np.empty(m, dtype=np.int64)
-    oprev = np.empty(rows, dtype=np.int64)
-    onext = np.empty(rows, dtype=np.int64)
-    ooff = np.empty(rows)
-    omass = np.empty(m)
-    oexact = np.empty(m, dtype=np.bool_)
-    frontier = default_frontier(max_paths)
-    expansions = default_expansions(frontier)
+    steps = params.steps
+    weights = params.weights
+    max_paths = params.max_paths
+    m = targets.prev.shape[0]
+    px = pts.px
+    py = pts.py
+    pw = pts.pw
+    pb = pts.pb
+    pj = pts.pj
+    pr = pts.pr
+    limits = default_limits(max_paths)
+    pred = empty_predicted(m, max_paths)
+    oxy = pred.xy
+    oprob = pred.prob
+    ocount = pred.count
     n = 0
-    for b in range(n_blocks):
-        distance = target_speed * steps[b]
-        predict_states_nb(
-            xy, indptr, indices, lengths, tprev, tnext, toffset, tlength, distance, u_turns,
-            max_paths, frontier, expansions, oxy, oprob, ocount, oprev, onext, ooff, omass,
-            oexact,
-        )  # fmt: skip
+    for b in range(steps.shape[0]):
+        distance = rules.target_speed * steps[b]
+        predict_states_nb(graph, targets, distance, rules.u_turns, limits, pred)
         for j in range(m):
             sq = 0.0
             sx = 0.0
@@ -187,7 +258,7 @@ def collect_points_nb(
                 sq += q
                 sx += q * oxy[row, 0]
                 sy += q * oxy[row, 1]
-            if anchor == LIKELY or sq == 0.0:
+            if sq == 0.0:
                 ax[b * m + j] = oxy[j * max_paths, 0]
                 ay[b * m + j] = oxy[j * max_paths, 1]
             else:
@@ -214,14 +285,30 @@ def span_nb(x, reach, cell, n):
 
 
 @jit
-def grid_nb(px, py, pb, n_points, n_blocks, cell, nx, ny, start, order):
+def grid_nb(pts, n_blocks, width, height, sensor_range):
     """Bucket the points by (block, grid cell): a counting sort, stable.
 
-    ``start`` (n_blocks * nx * ny + 1,) receives bucket offsets into ``order``
-    (n_points,), which receives the point indices.
+    Parameters
+    ----------
+    pts : Points
+        The points, with blocks ``pb`` in [0, n_blocks).
+    n_blocks : int
+        Number of sample blocks.
+    width, height, sensor_range : float
+        Field size and SR, field units (the cells: :func:`grid_shape_nb`).
+
+    Returns
+    -------
+    Grid
     """
+    px = pts.px
+    py = pts.py
+    pb = pts.pb
+    n_points = px.shape[0]
+    cell, nx, ny = grid_shape_nb(width, height, sensor_range)
     n_cells = nx * ny
-    start[:] = 0
+    start = np.zeros(n_blocks * n_cells + 1, dtype=np.int64)
+    order = np.empty(n_points, dtype=np.int64)
     keys = np.empty(n_points, dtype=np.int64)
     for p in range(n_points):
         cx = min(max(np.int64(math.floor(px[p] / cell)), 0), nx - 1)
@@ -234,34 +321,34 @@ def grid_nb(px, py, pb, n_points, n_blocks, cell, nx, ny, start, order):
     for p in range(n_points):
         order[fill[keys[p]]] = p
         fill[keys[p]] += 1
+    return Grid(cell, nx, ny, start, order)
 
 
 @jit
-def fixed_points_nb(
-    px, py, pb, pj, pr, n_points, n_blocks, n_targets, n_top, n_times, pairs, r2, cx, cy,
-):  # fmt: skip
-    """Fixed points: top points per target and block, then pair midpoints.
+def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
+    """Fixed points: each target's top point at the middle block, then pair midpoints.
 
-    The blocks are ``n_times`` spread evenly, block ``(2 i + 1) * n_blocks //
-    (2 n_times)`` for i < n_times (all blocks if ``n_times`` is 0 or >=
-    n_blocks); the midpoints join the most likely points, in the middle block,
-    of two targets within 2 SR, pairs in (a, b) order. Returns the number
-    written into ``cx``, ``cy``.
+    The middle block is ``n_blocks // 2`` (``CANDIDATE_TIMES``); a target's
+    top points are its ranks below ``N_TOP``. With ``pairs``, the midpoints
+    join the first (most likely) points, in the middle block, of two targets
+    within 2 SR (squared distance <= 4 ``r2``), pairs in (a, b) order.
+    Writes ``cx``, ``cy`` (room for every point plus M (M - 1) / 2 midpoints)
+    and returns the number written.
     """
-    use = np.zeros(n_blocks, dtype=np.bool_)
-    if n_times <= 0 or n_times >= n_blocks:
-        use[:] = True
-    else:
-        for i in range(n_times):
-            use[((2 * i + 1) * n_blocks) // (2 * n_times)] = True
+    px = pts.px
+    py = pts.py
+    pb = pts.pb
+    pj = pts.pj
+    pr = pts.pr
+    n_points = px.shape[0]
+    mid = n_blocks // 2
     n = 0
     for p in range(n_points):
-        if pr[p] < n_top and use[pb[p]]:
+        if pr[p] < N_TOP and pb[p] == mid:
             cx[n] = px[p]
             cy[n] = py[p]
             n += 1
     if pairs:
-        mid = n_blocks // 2
         first = np.full(n_targets, -1, dtype=np.int64)
         for p in range(n_points):
             if pb[p] == mid and first[pj[p]] < 0:
@@ -284,15 +371,13 @@ def fixed_points_nb(
 
 
 @jit
-def anchors_nb(ax, ay, n_targets, block, pairs, r2, max_partners, first, second):
-    """Anchors: every target, then (``pairs``) two targets within 2 SR at ``block``.
+def anchors_nb(ax, ay, n_targets, block, pairs, r2, first, second):
+    """Anchors: every target, then (``pairs``) every two targets within 2 SR at ``block``.
 
-    A pair (a, b) is kept if b is among the ``max_partners`` nearest targets
-    within 2 SR of a, or a among those of b (nearer first, then lower index;
-    ``max_partners <= 0``: every pair within 2 SR). ``first``/``second``
-    (n_targets * (n_targets + 1) / 2,) receive the target indices of each
-    anchor (``second = -1`` for a single target), pairs in (a, b) order.
-    Returns the number of anchors.
+    ``first``/``second`` (n_targets * (n_targets + 1) / 2,) receive the target
+    indices of each anchor (``second = -1`` for a single target), pairs (a, b),
+    a < b, in (a, b) order whose anchor positions are within squared distance
+    ``4 r2``. Returns the number of anchors.
     """
     n = 0
     for j in range(n_targets):
@@ -302,30 +387,12 @@ def anchors_nb(ax, ay, n_targets, block, pairs, r2, max_partners, first, second)
     if not pairs:
         return n
     base = block * n_targets
-    d2 = np.empty((n_targets, n_targets))
-    for a in range(n_targets):
-        for b in range(n_targets):
-            dx = ax[base + b] - ax[base + a]
-            dy = ay[base + b] - ay[base + a]
-            d2[a, b] = dx * dx + dy * dy
     reach = 4.0 * r2
     for a in range(n_targets):
         for b in range(a + 1, n_targets):
-            if d2[a, b] > reach:
-                continue
-            keep = max_partners <= 0
-            if not keep:
-                rank_ab = 0  # rank of b among a's partners
-                rank_ba = 0
-                for c in range(n_targets):
-                    if c != a and d2[a, c] <= reach:
-                        if d2[a, c] < d2[a, b] or (d2[a, c] == d2[a, b] and c < b):
-                            rank_ab += 1
-                    if c != b and d2[b, c] <= reach:
-                        if d2[b, c] < d2[b, a] or (d2[b, c] == d2[b, a] and c < a):
-                            rank_ba += 1
-                keep = rank_ab < max_partners or rank_ba < max_partners
-            if keep:
+            dx = ax[base + b] - ax[base + a]
+            dy = ay[base + b] - ay[base + a]
+            if dx * dx + dy * dy <= reach:
                 first[n] = a
                 second[n] = b
                 n += 1
@@ -345,22 +412,24 @@ def toward_nb(ox, oy, tx, ty, travelled):
 
 
 @jit
-def move_goals_nb(
-    k, c, observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
-    window_blocks, n_targets, gx, gy,
-):  # fmt: skip
+def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     """Per-window destinations ``gx``, ``gy`` (n_windows,) of move c of observer k.
 
-    Moves, in order: the ``n_anchor`` tracking moves, the ``n_fixed`` fixed
-    points, stay, keep the current destination. (:func:`covers_nb` has the
-    same rules written out, for speed.)
+    Moves, in order: the A tracking moves of ``goals``, its C fixed points,
+    stay, keep the current destination. (:func:`covers_nb` has the same rules
+    written out, for speed.)
     """
     n_windows = gx.shape[0]
+    n_anchor = goals.first.shape[0]
+    n_fixed = goals.cx.shape[0]
+    m = goals.n_targets
+    ax = goals.ax
+    ay = goals.ay
     if c < n_anchor:
-        a = first[c]
-        a2 = second[c]
+        a = goals.first[c]
+        a2 = goals.second[c]
         for w in range(n_windows):
-            i = window_blocks[w] * n_targets
+            i = window_blocks[w] * m
             if a2 < 0:
                 gx[w] = ax[i + a]
                 gy[w] = ay[i + a]
@@ -369,8 +438,8 @@ def move_goals_nb(
                 gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
         return
     if c < n_anchor + n_fixed:
-        x = cx[c - n_anchor]
-        y = cy[c - n_anchor]
+        x = goals.cx[c - n_anchor]
+        y = goals.cy[c - n_anchor]
     elif c == n_anchor + n_fixed:
         x = observers[k, 0]
         y = observers[k, 1]
@@ -383,16 +452,15 @@ def move_goals_nb(
 
 
 @jit
-def covers_nb(
-    observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed, static, stay,
-    travel, speed, period, window_blocks, steps, n_blocks, n_targets, px, py, r2, cell, nx, ny,
-    start, order, keep2, commit, reach2, max_moves,
-):  # fmt: skip
+def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     """Cover lists of all moves, in CSR form, which moves are considered, and their bonus.
 
-    Move ``k * width + c`` (``width = n_anchor + n_fixed + 2``) is observer
-    k's move c, in the order of :func:`move_goals_nb`. It covers the points
-    within SR of where the observer is at each block.
+    Move ``k * width + c`` (``width = A + C + 2``: the anchors and fixed points
+    of ``goals``, stay, keep) is observer k's move c, in the order of
+    :func:`move_goals_nb`. It covers the points within SR of where the
+    observer is at each block (``params.travel``: along its flight at
+    ``params.speed``, window after window of ``params.period`` steps; else at
+    its first destination from the start).
 
     Returns
     -------
@@ -401,14 +469,42 @@ def covers_nb(
     mpts : ndarray, int64
         Indices of the points each move covers (each point at most once per move).
     valid : ndarray of shape (n_moves,), bool
-        Whether the move is considered: fixed points only if ``static``, stay
-        only if ``stay``; tracking and fixed-point moves only if their first
-        destination is within ``sqrt(reach2)`` of the observer and (if
-        ``max_moves > 0``) among its ``max_moves`` nearest (then lower index).
+        Whether the move is considered: stay and keep always; tracking and
+        fixed-point moves, if ``params.max_moves > 0``, only if their first
+        destination is among the observer's ``max_moves`` nearest (then lower
+        index).
     bonus : ndarray of shape (n_moves,), int64
-        ``commit`` for the moves whose first destination is within ``sqrt(keep2)``
-        of the observer's current destination (it keeps to its plan), else 0.
+        The quantised ``params.commit`` for the moves whose first destination
+        is within ``KEEP_RADIUS * SR`` of the observer's current destination
+        (it keeps to its plan), else 0.
     """
+    ax = goals.ax
+    ay = goals.ay
+    first = goals.first
+    second = goals.second
+    cx = goals.cx
+    cy = goals.cy
+    n_targets = goals.n_targets
+    px = pts.px
+    py = pts.py
+    cell = grid.cell
+    nx = grid.nx
+    ny = grid.ny
+    start = grid.start
+    order = grid.order
+    travel = params.travel
+    speed = params.speed
+    period = params.period
+    window_blocks = params.window_blocks
+    steps = params.steps
+    max_moves = params.max_moves
+    n_blocks = steps.shape[0]
+    r2 = sensor_range * sensor_range
+    keep = KEEP_RADIUS * sensor_range
+    keep2 = keep * keep
+    commit = np.int64(math.floor(params.commit * QUANT * WEIGHT_QUANT + 0.5))
+    n_anchor = first.shape[0]
+    n_fixed = cx.shape[0]
     n_obs = observers.shape[0]
     width = n_anchor + n_fixed + 2
     n_moves = n_obs * width
@@ -439,17 +535,12 @@ def covers_nb(
     dist2 = np.empty(n_goal)
     n = 0
     for k in range(n_obs):
-        # which moves are considered: allowed, within reach, among the max_moves nearest
-        for c in range(n_goal):
-            dx = goal_x[c] - observers[k, 0]
-            dy = goal_y[c] - observers[k, 1]
-            dist2[c] = dx * dx + dy * dy
-            allowed = c < n_anchor or static
-            valid[k * width + c] = allowed and dist2[c] <= reach2
-            if not allowed:
-                dist2[c] = np.inf
-        valid[k * width + n_goal] = stay
+        # which moves are considered: the max_moves nearest goals, stay, keep
         if 0 < max_moves < n_goal:
+            for c in range(n_goal):
+                dx = goal_x[c] - observers[k, 0]
+                dy = goal_y[c] - observers[k, 1]
+                dist2[c] = dx * dx + dy * dy
             nearest = np.argsort(dist2, kind="mergesort")
             for r in range(max_moves, n_goal):
                 valid[k * width + nearest[r]] = False
@@ -702,18 +793,27 @@ def contributes_nb(mstart, mpts, pw, count, mv):
 
 
 @jit
-def seek_nb(
-    observers, idle, cx, cy, n_cand, n_blocks, horizon, px, py, pw, count, r2, cell, nx, ny,
-    start, order, dest,
-):  # fmt: skip
+def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, dest):
     """Send idle observers, one after another, toward the most uncovered predicted mass.
 
-    For each idle observer (``idle[k]``) in index order: the fixed point c
-    maximising ``uncovered(c) * H / (H + |c - o_k|)`` (first among equals),
-    uncovered(c) being the weight of points with ``count == 0`` within SR of c
-    at any block. Its points then count as covered. An observer with no point
-    of positive value keeps ``dest[k]``.
+    For each idle observer (``idle[k]``) in index order: the fixed point c of
+    ``goals`` maximising ``uncovered(c) * H / (H + |c - o_k|)`` (first among
+    equals, H = ``horizon``), uncovered(c) being the weight of points of
+    ``pts`` with ``count == 0`` within SR (``r2`` = SR^2) of c at any of the
+    ``n_blocks`` blocks, looked up on ``grid``. Its points then count as
+    covered. An observer with no point of positive value keeps ``dest[k]``.
     """
+    cx = goals.cx
+    cy = goals.cy
+    n_cand = cx.shape[0]
+    px = pts.px
+    py = pts.py
+    pw = pts.pw
+    cell = grid.cell
+    nx = grid.nx
+    ny = grid.ny
+    start = grid.start
+    order = grid.order
     n_cells = nx * ny
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
     value = np.zeros(n_cand, dtype=np.int64)
@@ -762,10 +862,7 @@ def seek_nb(
 
 
 @jit
-def plan_points_nb(
-    params, observers, destinations, px, py, pw, pb, pj, pr, ax, ay, n_blocks, steps, n_targets,
-    width, height, sensor_range, out,
-):  # fmt: skip
+def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rules, out):
     """Plan on given weighted target points; writes the (N, 2) destinations into ``out``.
 
     The second half of :func:`plan_greedy_nb`, which gets the points from the
@@ -777,66 +874,45 @@ def plan_points_nb(
     params : GreedyParams
     observers, destinations : ndarray of shape (N, 2), float64
         Observer positions and current destinations, field units.
-    px, py : ndarray of shape (P,), float64
-        Point coordinates, field units.
-    pw : ndarray of shape (P,), int64
-        Point weights, >= 0.
-    pb, pj, pr : ndarray of shape (P,), int64
-        Sample block, target and rank (0 = most likely) of each point, sorted by
-        (block, target, rank).
+    pts : Points
+        The points, sorted by (block, target, rank), blocks those of
+        ``params.steps``.
     ax, ay : ndarray of shape (n_blocks * M,), float64
-        Anchor position of target j at block b, at index ``b * M + j``.
-    n_blocks : int
-        Number of sample blocks.
-    steps : ndarray of shape (n_blocks,), int64
-        Step after the update that each block stands for, increasing.
+        Anchor position of target j at block b, at index ``b * M + j``, field units.
     n_targets : int
         M.
-    width, height, sensor_range : float
-        Field size and SR, field units.
+    rules : Rules
+        Its ``width``, ``height`` and ``sensor_range`` are read.
     out : ndarray of shape (N, 2), float64
         Written.
     """
-    speed = params.speed
     pairs = params.pairs
     idle_rule = params.idle
     window_blocks = params.window_blocks
+    n_blocks = params.steps.shape[0]
     n_windows = window_blocks.shape[0]
+    sensor_range = rules.sensor_range
     n_obs = observers.shape[0]
-    n_points = px.shape[0]
+    n_points = pts.px.shape[0]
+    pw = pts.pw
     m = n_targets
     r2 = sensor_range * sensor_range
 
-    cell, nx, ny = grid_shape_nb(width, height, sensor_range)
-    start = np.empty(n_blocks * nx * ny + 1, dtype=np.int64)
-    order = np.empty(n_points, dtype=np.int64)
-    grid_nb(px, py, pb, n_points, n_blocks, cell, nx, ny, start, order)
-
+    grid = grid_nb(pts, n_blocks, rules.width, rules.height, sensor_range)
     n_max = n_points + (m * (m - 1)) // 2 if pairs else n_points
     cx = np.empty(max(1, n_max))
     cy = np.empty(max(1, n_max))
-    n_fixed = fixed_points_nb(
-        px, py, pb, pj, pr, n_points, n_blocks, m, params.n_top, params.candidate_times, pairs,
-        r2, cx, cy,
-    )  # fmt: skip
+    n_fixed = fixed_points_nb(pts, n_blocks, m, pairs, r2, cx, cy)
     first = np.empty((m * (m + 1)) // 2, dtype=np.int64)
     second = np.empty((m * (m + 1)) // 2, dtype=np.int64)
     n_anchor = 0
     if params.track:
-        n_anchor = anchors_nb(
-            ax, ay, m, window_blocks[0], pairs, r2, params.max_partners, first, second
-        )  # fmt: skip
-    keep = params.keep_radius * sensor_range
-    commit = np.int64(math.floor(params.commit * QUANT * WEIGHT_QUANT + 0.5))
-    reach = params.reach * (speed * steps[n_blocks - 1] + sensor_range)
-    reach2 = reach * reach if params.reach > 0.0 else np.inf
+        n_anchor = anchors_nb(ax, ay, m, window_blocks[0], pairs, r2, first, second)
+    goals = Goals(ax, ay, m, first[:n_anchor], second[:n_anchor], cx[:n_fixed], cy[:n_fixed])
 
     mstart, mpts, valid, bonus = covers_nb(
-        observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
-        params.static, params.stay, params.travel, speed, params.period, window_blocks, steps,
-        n_blocks, m, px, py, r2, cell, nx, ny, start, order, keep * keep, commit, reach2,
-        params.max_moves,
-    )  # fmt: skip
+        observers, destinations, goals, params, pts, grid, sensor_range
+    )
     width_moves = n_anchor + n_fixed + 2
     chosen = np.empty(n_obs, dtype=np.int64)
     greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, chosen)
@@ -858,17 +934,11 @@ def plan_points_nb(
             out[k, 0] = src[k, 0]
             out[k, 1] = src[k, 1]
         else:
-            move_goals_nb(
-                k, c, observers, destinations, ax, ay, first, second, n_anchor, cx, cy, n_fixed,
-                window_blocks, m, gx, gy,
-            )  # fmt: skip
+            move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy)
             out[k, 0] = gx[0]
             out[k, 1] = gy[0]
     if idle_rule == SEEK:
-        seek_nb(
-            observers, idle, cx, cy, n_fixed, n_blocks, params.horizon, px, py, pw, count,
-            r2, cell, nx, ny, start, order, out,
-        )  # fmt: skip
+        seek_nb(observers, idle, goals, n_blocks, params.horizon, pts, count, r2, grid, out)
 
 
 @jit
@@ -878,27 +948,21 @@ def plan_greedy_nb(params, work, call, key, state, graph, rules, out):
     Arguments as every planner's (``_kernels.planner``); ``params`` a
     :class:`GreedyParams`. Scratch is allocated per call (``work`` is unused).
     """
-    steps = params.steps
-    weights = params.weights
-    n_blocks = steps.shape[0]
-    max_paths = params.max_paths
+    n_blocks = params.steps.shape[0]
     tg = state.targets
     m = tg.prev.shape[0]
-    cap = n_blocks * m * max_paths
-    px = np.empty(cap)
-    py = np.empty(cap)
-    pw = np.empty(cap, dtype=np.int64)
-    pb = np.empty(cap, dtype=np.int64)
-    pj = np.empty(cap, dtype=np.int64)
-    pr = np.empty(cap, dtype=np.int64)
+    cap = n_blocks * m * params.max_paths
+    pts = Points(
+        np.empty(cap),
+        np.empty(cap),
+        np.empty(cap, dtype=np.int64),
+        np.empty(cap, dtype=np.int64),
+        np.empty(cap, dtype=np.int64),
+        np.empty(cap, dtype=np.int64),
+    )
     ax = np.empty(n_blocks * m)
     ay = np.empty(n_blocks * m)
-    n = collect_points_nb(
-        graph.xy, graph.indptr, graph.indices, graph.lengths, tg.prev, tg.next, tg.offset,
-        tg.length, rules.target_speed, rules.u_turns, steps, weights, n_blocks, max_paths,
-        params.anchor, px, py, pw, pb, pj, pr, ax, ay,
-    )  # fmt: skip
+    n = collect_points_nb(params, tg, graph, rules, pts, ax, ay)
     plan_points_nb(
-        params, state.observers, state.destinations, px[:n], py[:n], pw[:n], pb[:n], pj[:n],
-        pr[:n], ax, ay, n_blocks, steps, m, rules.width, rules.height, rules.sensor_range, out,
-    )  # fmt: skip
+        params, state.observers, state.destinations, head_nb(pts, n), ax, ay, m, rules, out
+    )

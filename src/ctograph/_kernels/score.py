@@ -1,10 +1,10 @@
-"""Compiled scoring of candidate observer configurations (SPEC.md section 6).
+"""Compiled scoring of candidate observer configurations (docs/model.md §6.5-§6.7).
 
 The score of a configuration C (N observer points) against weighted target
 points is ``sum_j sum_{p in group j} w_p * covered_p``, where ``covered_p``
 says whether point p lies within the sensor range SR of at least one point of
 C (squared distance ``<= SR*SR``), and group j holds the points of target j.
-With one point of weight 1 per target this is SPEC.md's ``score(C, X)``, the
+With one point of weight 1 per target this is the model's ``score(C, X)`` (§6.5), the
 number of targets observed; with the predicted points of ``hchp`` and their
 probabilities it is the expected number observed.
 
@@ -44,6 +44,7 @@ them padded to a stride or packed (``hchp``'s predictions are packed).
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -55,6 +56,14 @@ MARGIN = 1e-8
 TOLERANCE = 1e-9
 #: Up to this many unsure points are ordered by insertion sort, more by a merge sort.
 SMALL_SORT = 32
+
+
+class Baseline(NamedTuple):
+    """What the candidate loop measures candidates against (scalars, passed by value)."""
+
+    s0: float  #: the base configuration's score
+    spread0: float  #: its spread (sum of pairwise distances, field units; 0.0 without ties)
+    total: float  #: summed weight of the points not *never* covered: the most any candidate scores
 
 
 def select_workspace(n_observers, n_groups, n_points):
@@ -338,14 +347,16 @@ def _covered(candidate, x, y, near, begin, end, r2):
 
 
 @jit
-def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, spread0, total, work_f,
-               work_i):  # fmt: skip
+def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i):
     """Candidate loop when every weight is 1: scores are counts, exact in any order.
 
     The unsure points are visited likeliest-lost first, and a candidate stops
     as soon as the points it has lost leave it unable to beat (or, where ties
-    matter, equal) the best so far. Returns (choice, best, tie_choice).
+    matter, equal) the best so far. ``baseline`` is a :class:`Baseline`.
+    Returns (choice, best, tie_choice).
     """
+    s0 = baseline.s0
+    total = baseline.total
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
     at = 4 * n_obs + n_groups
@@ -355,7 +366,7 @@ def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, sprea
     best = s0
     choice = -1
     improved = False
-    spread_best = spread0
+    spread_best = baseline.spread0
     tie_choice = -1
     for i in range(n_cand):
         need_tie = ties and not improved
@@ -387,8 +398,9 @@ def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, sprea
 
 
 @jit
-def _scan_weighted(candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, s0,
-                   spread0, total, work_f, work_i):  # fmt: skip
+def _scan_weighted(
+    candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i
+):
     """Candidate loop for general weights.
 
     A first pass over the unsure points, likeliest-lost first, adds up the
@@ -397,8 +409,10 @@ def _scan_weighted(candidates, weights, first, counts, n_rows, n_unsure, near, r
     then scored exactly, in the fixed (target, point) order, from the coverage
     the first pass recorded; a target without unsure points adds its fixed
     sum, so that costs O(M + points of the targets with unsure points).
-    Returns (choice, best, tie_choice).
+    ``baseline`` is a :class:`Baseline`. Returns (choice, best, tie_choice).
     """
+    s0 = baseline.s0
+    total = baseline.total
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
     n_groups = counts.shape[0]
@@ -413,7 +427,7 @@ def _scan_weighted(candidates, weights, first, counts, n_rows, n_unsure, near, r
     best = s0
     choice = -1
     improved = False
-    spread_best = spread0
+    spread_best = baseline.spread0
     tie_choice = -1
     for i in range(n_cand):
         need_tie = ties and not improved
@@ -461,7 +475,7 @@ def select_nb(candidates, base, points, weights, first, counts, sensor_range, ti
               work_f, work_i):  # fmt: skip
     """Score all candidates in one pass and pick one by the hill climbing rule.
 
-    The rule (SPEC.md section 6): let ``s0`` be the base's score. If some
+    The rule (docs/model.md §6.5, §6.6): let ``s0`` be the base's score. If some
     candidate scores more than ``s0``, choose the best (the first in order
     among equals). Otherwise, if ``ties``, among the candidates scoring exactly
     ``s0`` take the one with the largest spread (first among equals), and
@@ -512,15 +526,15 @@ def select_nb(candidates, base, points, weights, first, counts, sensor_range, ti
     if candidates.shape[0] == 0:
         return -1, s0, s0
     near = _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i)
+    baseline = Baseline(s0, spread0, total)
     if unit:
         choice, best, tie_choice = _scan_unit(
-            candidates, n_groups, n_rows, n_unsure, near, r2, ties, s0, spread0, total,
-            work_f, work_i,
-        )  # fmt: skip
+            candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i
+        )
     else:
         choice, best, tie_choice = _scan_weighted(
-            candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, s0, spread0,
-            total, work_f, work_i,
+            candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, baseline,
+            work_f, work_i,
         )  # fmt: skip
     if choice >= 0:
         return choice, s0, best
