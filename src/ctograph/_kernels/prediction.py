@@ -60,9 +60,8 @@ What travels together is one record: the road graph is a
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels import jit
 from ctograph._kernels.state import TargetState
 
 #: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
@@ -132,10 +131,6 @@ def empty_predicted(n_targets, max_paths):
         np.empty(n_targets, dtype=np.float64),
         np.empty(n_targets, dtype=np.bool_),
     )
-
-
-#: Per-leaf helpers are inlined: a call passing the record would reference-count its arrays.
-_inline = njit(inline="always", **JIT_OPTIONS)
 
 
 @jit
@@ -221,17 +216,16 @@ def _first_choice(indptr, indices, prev, vertex, u_turns):
     return start, degree - 1
 
 
-@_inline
-def _write_point(xy, u, v, edge_length, s, p, k, out):
-    """Write the point at ``s`` along edge u -> v, with probability ``p``, into row ``k`` of
-    the :class:`Predicted` ``out``."""
+@jit
+def _write_point(xy, u, v, edge_length, s, p, k, out_xy, out_prob, out_prev, out_next, out_offset):
+    """Write the point at ``s`` along edge u -> v, with probability ``p``, into row ``k``."""
     f = s / edge_length
-    out.xy[k, 0] = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
-    out.xy[k, 1] = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
-    out.prev[k] = u
-    out.next[k] = v
-    out.offset[k] = s
-    out.prob[k] = p
+    out_xy[k, 0] = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
+    out_xy[k, 1] = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
+    out_prev[k] = u
+    out_next[k] = v
+    out_offset[k] = s
+    out_prob[k] = p
 
 
 @jit
@@ -369,7 +363,10 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
                     edge_length = lengths[slot]
                     off = 0.0
             if not off + remaining >= edge_length:  # it ends on this edge: a leaf
-                _write_point(xy, u, v, edge_length, off + remaining, p, base + count, out)
+                _write_point(
+                    xy, u, v, edge_length, off + remaining, p, base + count, out_xy, out_prob,
+                    out_prev, out_next, out_offset,
+                )  # fmt: skip
                 count += 1
                 continue
             expansions += 1
