@@ -1,7 +1,7 @@
 """Does ``greedy-predictive`` beat the paper's controllers, and which of its parts matter?
 
 The measurements of docs/planner.md. On each of the 15 columns of Table 1
-(SPEC.md section 8: the base configuration and its one-at-a-time sweeps of SR,
+(docs/model.md §8: the base configuration and its one-at-a-time sweeps of SR,
 RV and UR), seeds 0..19, it runs
 
 - the paper's controllers ``kmeans``, ``hc``, ``hch``, ``hchp`` (their defaults),
@@ -16,12 +16,18 @@ seeds, the comparison with the paper's controllers is run again on fresh
 seeds 20..39.
 
 Every comparison is paired: the same seed gives every controller the same
-graph, start and target trajectories (SPEC.md 7). The 95% confidence interval
+graph, start and target trajectories (docs/model.md §7). The 95% confidence interval
 of a mean paired difference over n seeds is ``mean +- t(0.975, n-1) sd / sqrt(n)``.
 
 It also measures the planning latency at the base configuration: the time of
-each ``controller.plan(view)`` call (``time.perf_counter_ns``), numba backend,
-after a warm-up run that compiles everything.
+each ``controller.plan(view)`` call (``time.perf_counter_ns``) at every update
+step of runs stepped through :class:`ctograph.Simulation`, numba kernel, after a
+warm-up run that compiles everything.
+
+Twelve settings that were parameters are constants of
+:mod:`ctograph._kernels.greedy` now; their variants (``RETIRED``) can no
+longer be run, but their stored rows stay in the CSV (a full run keeps them)
+and their tables are still made from it.
 
 Run from the repository root::
 
@@ -48,7 +54,7 @@ import numpy as np
 from joblib import Parallel, delayed
 from scipy import stats
 
-from ctograph import Scenario, simulate
+from ctograph import ControllerSpec, Scenario, Simulation, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -76,18 +82,15 @@ VARIANTS = {
     "no-track": {"track": False},
     "no-pairs": {"pairs": False},
     "no-travel": {"travel": False},
-    "no-stay": {"stay": False},
     "no-local-search": {"local_sweeps": 0, "swap_sweeps": 0},
     "no-swaps": {"swap_sweeps": 0},
     "no-seek": {"idle": "keep"},
     "no-commit": {"commit": 0.0},
-    "no-static": {"static": False},
     "no-branches": {"max_paths": 1},
     "no-move-cap": {"max_moves": 0},
     "horizon=P": {"horizon_scale": 0.0},
     # one setting changed
-    "aim=0.5": {"aim": 0.5},
-    "lookahead=8": {"lookahead": 8},
+    "idle=stay": {"idle": "stay"},
     "samples=10": {"n_samples": 10},
     "max_paths=64": {"max_paths": 64},
     "no-discount": {"discount": 1.0},
@@ -96,23 +99,37 @@ VARIANTS = {
     "commit=3": {"commit": 3.0},
     "sweeps=4": {"local_sweeps": 4},
 }
+#: Variants of former parameters, now constants of ``ctograph._kernels.greedy`` (at the
+#: default of ``full``): measured before they were removed, their rows are kept in the CSV.
+RETIRED = (
+    "tail_weight=0.5",
+    "spacing=geometric",
+    "anchor=likely",
+    "max_partners=2",
+    "n_top=3",
+    "candidate_times=0",
+    "reach=0.5",
+    "keep_radius=0.25",
+    "keep_radius=1.0",
+    "aim=0.5",
+    "lookahead=8",
+    "no-stay",
+    "no-static",
+)
 #: What each variant changes, for the table.
 WHAT = {
     "full": "the defaults",
     "no-track": "no tracking moves (fixed points, stay, keep only)",
     "no-pairs": "no pair anchors or midpoints",
     "no-travel": "score a move as if the observer were there at once",
-    "no-stay": "an observer may not stay where it is",
     "no-local-search": "greedy only: no local search, no swaps",
     "no-swaps": "no two-observer goal swaps",
     "no-seek": "an observer no move helps keeps its destination",
     "no-commit": "no bonus for keeping to the current destination",
-    "no-static": "no fixed-point moves (tracking, stay, keep only)",
     "no-branches": "prediction keeps only the most likely path (max_paths = 1)",
     "no-move-cap": "every move of every observer considered (max_moves = 0)",
     "horizon=P": "look ahead only until the next update",
-    "aim=0.5": "tracking aims at the middle of each update window",
-    "lookahead=8": "horizon at least P + 8",
+    "idle=stay": "an observer no move helps stays (default seek)",
     "samples=10": "10 sample times instead of 6",
     "max_paths=64": "up to 64 predicted points per target and time",
     "no-discount": "every step of the horizon weighs the same (discount = 1)",
@@ -120,6 +137,20 @@ WHAT = {
     "horizon_scale=2.4": "automatic horizon 2.4 SR / v (36 steps at SR = 15)",
     "commit=3": "keeping bonus 3 target-steps",
     "sweeps=4": "4 local search sweeps",
+    # retired
+    "tail_weight=0.5": "steps after the next update weigh half (TAIL_WEIGHT 1.0)",
+    "spacing=geometric": "sample blocks grow geometrically (SPACING uniform)",
+    "anchor=likely": "tracked target = its most likely point (ANCHOR centroid)",
+    "max_partners=2": "pair anchors only with a target's 2 nearest partners (MAX_PARTNERS all)",
+    "n_top=3": "3 fixed points per target instead of 1 (N_TOP)",
+    "candidate_times=0": "fixed points from all sample times, not the middle one (CANDIDATE_TIMES)",
+    "reach=0.5": "only destinations within 0.5 (v H + SR) (REACH: any distance)",
+    "keep_radius=0.25": "keeping bonus within 0.25 SR of the destination (KEEP_RADIUS 0.5)",
+    "keep_radius=1.0": "keeping bonus within 1.0 SR of the destination (KEEP_RADIUS 0.5)",
+    "aim=0.5": "tracking aims at the middle of each update window (AIM: its end)",
+    "lookahead=8": "horizon at least P + 8 (LOOKAHEAD 0)",
+    "no-stay": "an observer may not stay where it is (STAY_MOVE)",
+    "no-static": "no fixed-point moves: tracking, stay, keep only (STATIC)",
 }
 LATENCY_SEEDS = (0, 1, 2, 3, 4)
 
@@ -157,8 +188,7 @@ def _world_key(key: str) -> str:
 def run_one(key: str, controller: str, variant: str, seed: int, kind: str = "run") -> dict:
     """rho of one run (``kind`` "holdout" for the runs on fresh seeds)."""
     params = VARIANTS[variant] if controller == OURS else {}
-    scenario = Scenario(**_cell(key), algorithm=controller, params=params)
-    r = simulate(scenario, seed=seed)
+    r = simulate(Scenario(**_cell(key)), ControllerSpec(controller, params), seed)
     return {"kind": kind, "key": key, "controller": controller, "variant": variant,
             "seed": seed, "rho": r.rho, "wall": r.wall_seconds}  # fmt: skip
 
@@ -176,23 +206,31 @@ def measure_latency(seeds=LATENCY_SEEDS) -> dict:
     """Per-call planning time of the default planner at the base configuration, microseconds."""
     from ctograph.controllers import make
 
-    ctrl = make(OURS)
-    times: list[int] = []
-    plan = ctrl.plan
-
-    def timed(view):
-        start = time.perf_counter_ns()
-        out = plan(view)
-        times.append(time.perf_counter_ns() - start)
-        return out
-
-    ctrl.plan = timed
     scenario = Scenario(**BASE)
-    simulate(scenario, ctrl, seed=99, backend="numba")  # warm-up: compiles everything
-    times.clear()
+
+    def timed_run(seed: int, times: list[int]) -> None:
+        # the controller plans every update step through its public interface; the
+        # simulation then takes that plan as the step's command (the same run: the
+        # planner draws no random numbers)
+        sim = Simulation(scenario, OURS, seed, backend="numba")
+        ctrl = make(OURS)
+        ctrl.reset(sim.state)
+        while (t := sim.next_update) is not None:
+            if t > sim.t:
+                sim.step(t - sim.t)
+            view = sim.state
+            start = time.perf_counter_ns()
+            out = ctrl.plan(view)
+            times.append(time.perf_counter_ns() - start)
+            sim.step(1, destinations=out)
+        if not sim.done:
+            sim.run()
+
+    timed_run(99, [])  # warm-up: compiles everything
+    times: list[int] = []
     gc.collect()
     for seed in seeds:
-        simulate(scenario, ctrl, seed=seed, backend="numba")
+        timed_run(seed, times)
     t = np.array(times) / 1e3
     q = np.percentile(t, [50, 90, 99, 99.9])
     return {
@@ -435,6 +473,18 @@ def report(rows, lat, variants) -> str:
         "\n### Ablation per column: mean difference to `full`, x 1000 (* : 95% CI excludes 0)\n",
         table_ablation_columns(res, variants),
     ]
+    retired = [v for v in RETIRED if any(k[1] == OURS and k[2] == v for k in res.data)]
+    if retired:
+        parts += [
+            "\n### Fixed settings: the alternatives to the constants (rho)\n",
+            "Variants of settings that were parameters and are constants of"
+            " `ctograph._kernels.greedy` now (named in each row), measured before they became"
+            " constants; each minus `full`, as above.\n",
+            table_ablation(res, ["full", *retired]),
+            "\n### Fixed settings per column: mean difference to `full`, x 1000"
+            " (* : 95% CI excludes 0)\n",
+            table_ablation_columns(res, ["full", *retired]),
+        ]
     if lat:
         parts += [
             "\n### Planning latency, base configuration\n",
@@ -493,6 +543,9 @@ def main(argv=None) -> None:
         rows = simulate_all(args.jobs, seeds, bounds=bounds, variants=variants, holdout=holdout)
         lat = measure_latency(LATENCY_SEEDS[:1] if args.quick else LATENCY_SEEDS)
         if not args.quick:
+            if args.csv.exists():  # the retired variants cannot be run again: keep their rows
+                rows += [r for r in read_csv(args.csv) if r["variant"] in RETIRED]
+                rows.sort(key=_order)
             write_csv(rows, args.csv)
             LATENCY.write_text(json.dumps(lat, indent=2) + "\n")
     text = report(rows, lat, variants)
