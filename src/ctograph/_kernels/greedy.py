@@ -187,7 +187,7 @@ inline = njit(inline="always", **JIT_OPTIONS)
 
 @jit
 def head_nb(pts, n):
-    """The first ``n`` points of ``pts`` (views)."""
+    """The first ``n`` points of the :class:`Points` ``pts``, as a :class:`Points` of views."""
     return Points(pts.px[:n], pts.py[:n], pts.pw[:n], pts.pb[:n], pts.pj[:n], pts.pr[:n])
 
 
@@ -331,9 +331,27 @@ def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
     The middle block is ``n_blocks // 2`` (``CANDIDATE_TIMES``); a target's
     top points are its ranks below ``N_TOP``. With ``pairs``, the midpoints
     join the first (most likely) points, in the middle block, of two targets
-    within 2 SR (squared distance <= 4 ``r2``), pairs in (a, b) order.
-    Writes ``cx``, ``cy`` (room for every point plus M (M - 1) / 2 midpoints)
-    and returns the number written.
+    within 2 SR, pairs (a, b), a < b, in (a, b) order.
+
+    Parameters
+    ----------
+    pts : Points
+        The P points, in (block, target, rank) order.
+    n_blocks : int
+        Number of sample blocks.
+    n_targets : int
+        M.
+    pairs : bool
+        Whether to add the pair midpoints.
+    r2 : float
+        SR squared, field units squared.
+    cx, cy : ndarray of shape (>= P + M (M - 1) / 2,), float64
+        Written: the fixed points, field units.
+
+    Returns
+    -------
+    int
+        C, the number of fixed points written.
     """
     px = pts.px
     py = pts.py
@@ -374,10 +392,26 @@ def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
 def anchors_nb(ax, ay, n_targets, block, pairs, r2, first, second):
     """Anchors: every target, then (``pairs``) every two targets within 2 SR at ``block``.
 
-    ``first``/``second`` (n_targets * (n_targets + 1) / 2,) receive the target
-    indices of each anchor (``second = -1`` for a single target), pairs (a, b),
-    a < b, in (a, b) order whose anchor positions are within squared distance
-    ``4 r2``. Returns the number of anchors.
+    Parameters
+    ----------
+    ax, ay : ndarray of shape (n_blocks * M,), float64
+        Anchor position of target j at block b, at index ``b * M + j``, field units.
+    n_targets : int
+        M.
+    block : int
+        The block whose positions decide the pairs (the first window's).
+    pairs : bool
+        Whether to add the pairs.
+    r2 : float
+        SR squared: a pair's positions are within squared distance ``4 r2``.
+    first, second : ndarray of shape (>= M (M + 1) / 2,), int64
+        Written: the targets of each anchor, the single targets in index order
+        (``second = -1``), then the pairs (a, b), a < b, in (a, b) order.
+
+    Returns
+    -------
+    int
+        A, the number of anchors.
     """
     n = 0
     for j in range(n_targets):
@@ -413,11 +447,24 @@ def toward_nb(ox, oy, tx, ty, travelled):
 
 @jit
 def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
-    """Per-window destinations ``gx``, ``gy`` (n_windows,) of move c of observer k.
+    """Per-window destinations of move c of observer k.
 
     Moves, in order: the A tracking moves of ``goals``, its C fixed points,
     stay, keep the current destination. (:func:`covers_nb` has the same rules
     written out, for speed.)
+
+    Parameters
+    ----------
+    k, c : int
+        Observer and move column, c in [0, A + C + 2).
+    observers, destinations : ndarray of shape (N, 2), float64
+        Observer positions and current destinations, field units.
+    goals : Goals
+        The anchors and fixed points.
+    window_blocks : ndarray of shape (W,), int64
+        The block each update window aims at.
+    gx, gy : ndarray of shape (W,), float64
+        Written: the move's destination in each window, field units.
     """
     n_windows = gx.shape[0]
     n_anchor = goals.first.shape[0]
@@ -461,6 +508,22 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     observer is at each block (``params.travel``: along its flight at
     ``params.speed``, window after window of ``params.period`` steps; else at
     its first destination from the start).
+
+    Parameters
+    ----------
+    observers, destinations : ndarray of shape (N, 2), float64
+        Observer positions and current destinations, field units.
+    goals : Goals
+        The anchors and fixed points.
+    params : GreedyParams
+        Its ``travel``, ``speed``, ``period``, ``steps``, ``window_blocks``,
+        ``max_moves`` and ``commit`` are read.
+    pts : Points
+        The P points.
+    grid : Grid
+        The points bucketed by :func:`grid_nb`.
+    sensor_range : float
+        SR, field units.
 
     Returns
     -------
@@ -796,12 +859,34 @@ def contributes_nb(mstart, mpts, pw, count, mv):
 def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, dest):
     """Send idle observers, one after another, toward the most uncovered predicted mass.
 
-    For each idle observer (``idle[k]``) in index order: the fixed point c of
-    ``goals`` maximising ``uncovered(c) * H / (H + |c - o_k|)`` (first among
-    equals, H = ``horizon``), uncovered(c) being the weight of points of
-    ``pts`` with ``count == 0`` within SR (``r2`` = SR^2) of c at any of the
-    ``n_blocks`` blocks, looked up on ``grid``. Its points then count as
-    covered. An observer with no point of positive value keeps ``dest[k]``.
+    For each idle observer in index order: the fixed point c of ``goals``
+    maximising ``uncovered(c) * H / (H + |c - o_k|)`` (first among equals),
+    uncovered(c) being the weight of the points with ``count == 0`` within SR
+    of c at any block. Its points then count as covered. An observer with no
+    point of positive value keeps ``dest[k]``.
+
+    Parameters
+    ----------
+    observers : ndarray of shape (N, 2), float64
+        Observer positions o_k, field units.
+    idle : ndarray of shape (N,), bool
+        Which observers seek.
+    goals : Goals
+        Its fixed points are the candidates.
+    n_blocks : int
+        Number of sample blocks.
+    horizon : float
+        H, steps (the distance scale, field units at speed 1).
+    pts : Points
+        The P points.
+    count : ndarray of shape (P,), int64
+        Chosen moves covering each point; updated (set to 1 where a seeker covers).
+    r2 : float
+        SR squared, field units squared.
+    grid : Grid
+        The points bucketed by :func:`grid_nb`.
+    dest : ndarray of shape (N, 2), float64
+        The plan; the seekers' rows are updated.
     """
     cx = goals.cx
     cy = goals.cy

@@ -5,8 +5,8 @@ Twins: ``prediction.predict_states_np`` and ``prediction.predict_np``.
 A target in edge state (u, v, s) that travels exactly ``distance`` along the
 graph ends at one of finitely many points, one per sequence of branch choices
 ("leaf"), with the probability of that sequence: the product of 1/c over the
-vertices it passes, c being the number of choices there (SPEC.md sections 2
-and 6). The kernels enumerate the leaves best-first. The frontier holds partial
+vertices it passes, c being the number of choices there (docs/model.md §2
+and §6.8). The kernels enumerate the leaves best-first. The frontier holds partial
 paths ranked by (probability descending, creation number ascending); the first
 one is taken out; if it ends on its current edge it is a leaf and is written
 out, otherwise it passes its vertex and creates one child per choice, in CSR
