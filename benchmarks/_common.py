@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import shlex
 import subprocess
 import sys
@@ -153,10 +154,41 @@ def load() -> list[float]:
         return []
 
 
+def portable(arg: str) -> str:
+    """``arg`` as a command anyone can type from the repository root: no machine's paths.
+
+    An interpreter becomes ``python``, a path inside the repository becomes
+    relative to its root, and any other absolute path ``<its name>``.
+    """
+    interpreter = re.fullmatch(r"python[0-9.]*", os.path.basename(arg))
+    if arg == sys.executable or (os.path.isabs(arg) and interpreter):
+        return "python"
+    if os.path.isabs(arg) or os.path.exists(arg):
+        full = Path(os.path.abspath(arg))
+        if full == ROOT or ROOT in full.parents:
+            return os.path.relpath(full, ROOT)
+        if os.path.isabs(arg):
+            return f"<{full.name}>"
+    return arg
+
+
+def _quote(arg: str) -> str:
+    return shlex.quote(arg) if not arg or re.search(r"[\s'\"\\;&|]", arg) else arg
+
+
+def display(cmd) -> str:
+    """A child's command line (a list of arguments) for the records, with :func:`portable`."""
+    return " ".join(_quote(portable(str(a))) for a in cmd)
+
+
+def scrub(text: str) -> str:
+    """``text`` (a child's output) with the interpreter's and the repository's paths removed."""
+    return text.replace(sys.executable, "python").replace(str(ROOT) + os.sep, "")
+
+
 def command() -> str:
-    """The command line that is running, relative to the repository root."""
-    argv = [os.path.relpath(a, ROOT) if os.path.exists(a) else a for a in sys.argv]
-    return "python " + " ".join(shlex.quote(a) for a in argv)
+    """The command line that is running, as one would type it at the repository root."""
+    return "python " + display(sys.argv)
 
 
 def summary(values, unit_scale: float = 1.0) -> dict:

@@ -1,6 +1,6 @@
 """How far should ``hchp`` look ahead? The horizon ablation of docs/ablation-horizon.md.
 
-Measures rho (SPEC.md section 5) on the paper's base configuration and along
+Measures rho (docs/model.md §5) on the paper's base configuration and along
 its update-rate sweep (UR in 1, 0.5, 0.25, 0.1, 0.05), 20 seeds each, for
 
 - ``hchp`` with horizon h in {1, 2, 5, 10, 20, 40} and h = the update period
@@ -13,7 +13,7 @@ its update-rate sweep (UR in 1, 0.5, 0.25, 0.1, 0.05), 20 seeds each, for
   since choosing the best of seven horizons on seeds 0..19 flatters it.
 
 Every comparison is paired: the same seed gives every controller the same
-graph, start and target trajectories (SPEC.md 7). The 95% confidence interval
+graph, start and target trajectories (docs/model.md §7). The 95% confidence interval
 of a mean paired difference is ``mean +- t(0.975, n-1) * sd / sqrt(n)``.
 
 Run from the repository root::
@@ -37,7 +37,7 @@ import numpy as np
 from joblib import Parallel, delayed
 from scipy import stats
 
-from ctograph import Scenario, simulate
+from ctograph import ControllerSpec, Scenario, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -99,8 +99,7 @@ def jobs(option_horizon: int) -> list[tuple[str, float, str, dict]]:
 
 
 def run_one(seed_set: str, ur: float, alg: str, params: dict, seed: int) -> dict:
-    scenario = Scenario(update_rate=ur, algorithm=alg, params=params)
-    r = simulate(scenario, seed=seed)
+    r = simulate(Scenario(update_rate=ur), ControllerSpec(alg, params), seed=seed)
     return {
         "seed_set": seed_set,
         "update_rate": ur,
@@ -272,8 +271,9 @@ def tables(res: Results, option_horizon: int, chosen: int) -> str:
 
     out.append("### Perturbation choices at the base configuration\n")
     out.append(
-        f"rho mean ± sd; paired difference to the SPEC.md default (joint, positions) with its "
-        f"95% confidence interval. hchp at h = {h_name(option_horizon)}.\n"
+        "rho mean ± sd; paired difference to the model's default (joint, positions; "
+        f"docs/model.md §6.5) with its 95% confidence interval. hchp at h = "
+        f"{h_name(option_horizon)}.\n"
     )
     out.append("| algorithm | perturb | origin | rho mean ± sd | − default |")
     out.append("|---|---|---|---|---|")

@@ -1,19 +1,22 @@
 """Planning-cycle latency per controller, measured per call on the states of real runs.
 
-For each compiled controller: run the base configuration (SPEC.md 8) for some
-seeds, record the state at every update step (``_replay.record``), then time
-each planning call on those states three ways:
+For each compiled controller: run the base configuration (docs/model.md §8) for
+some seeds, record the state at every update step (``_replay.record``), then
+time each planning call on those states three ways:
 
-- ``python_raw``: ``time.perf_counter_ns()`` around a direct ``plan_nb(...)``
-  call from Python, numba's dispatch and unboxing of 23 arguments included;
+- ``python_raw``: ``time.perf_counter_ns()`` around a direct
+  ``_kernels.planner.plan(params, work, call, key, state, graph, rules, out)``
+  call from Python: the planner's look-up by record type, numba's dispatch
+  and the unboxing of its 8 arguments (records of arrays) included;
 - ``python_net``: ``python_raw`` minus the median ``python_raw`` of the ``hold``
-  planner (kind 0, which copies N points) on the same states: the dispatch
-  overhead taken out;
+  planner (which copies N points) on the same states: the dispatch overhead
+  taken out;
 - ``python_cpu``: as ``python_raw`` but reading this thread's CPU time
   (``time.thread_time_ns``), so that time spent preempted by other processes
   on a busy machine does not count (the clock itself costs ~0.3 us more);
-- ``compiled``: the time-stamp counter read around ``plan_nb`` inside compiled
-  code (no dispatch), what a call costs inside the whole-run loop.
+- ``compiled``: the time-stamp counter read around ``plan(...)`` inside compiled
+  code (a replay loop compiled per controller, so no dispatch), what a call
+  costs inside the whole-run loop.
 
 For ``hc``, ``hch`` and ``hchp`` the perturbation and prediction stages are
 also timed apart on the same states (``_replay.stages``); scoring and
@@ -64,7 +67,6 @@ def measure(name: str, scenario: Scenario, seeds, repeats: int, hz: float) -> di
     cpu = _replay.time_python(runs, repeats, cpu=True)
     cpu_hold = _replay.time_python(runs, repeats, as_hold=True, cpu=True)
     overhead = float(np.median(hold))
-    s = runs[0]["scenario"]
     stage = None
     if name in ("hc", "hch", "hchp"):
         try:
@@ -78,7 +80,7 @@ def measure(name: str, scenario: Scenario, seeds, repeats: int, hz: float) -> di
     return {
         "stages": stage,
         "controller": name,
-        "params": dict(s.params),
+        "params": dict(runs[0]["spec"].params),
         "n_calls": int(raw.shape[1]),
         "seeds": list(seeds),
         "record_seconds": round(record_s, 3),

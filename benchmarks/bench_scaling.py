@@ -1,6 +1,6 @@
 """Scaling of the cost with N, M, the graph size and the horizon h, one at a time around the base.
 
-Axes (everything else at the base configuration of SPEC.md 8):
+Axes (everything else at the base configuration of docs/model.md §8):
 
 - ``n_observers`` N: 12 .. 1,000;
 - ``n_targets`` M: 24 .. 100,000;
@@ -37,7 +37,7 @@ _common.setup_env()
 import numpy as np  # noqa: E402
 
 import _replay  # noqa: E402
-from ctograph import Scenario  # noqa: E402
+from ctograph import ControllerSpec, Scenario  # noqa: E402
 from ctograph.simulation import simulate  # noqa: E402
 from ctograph.world import World  # noqa: E402
 
@@ -169,13 +169,14 @@ def horizon_axis(values, seeds, repeats) -> dict:
     hz = _replay.tsc_hz()
     points = []
     for h in values:
-        s = Scenario(algorithm="hchp", params={"horizon": h})
-        runs = _replay.record(s, "hchp", seeds)
+        s = Scenario()
+        spec = ControllerSpec("hchp", {"horizon": h})
+        runs = _replay.record(s, spec, seeds)
         _replay.time_compiled(runs[:1], hz, 1)
         ns = _replay.time_compiled(runs, hz, repeats)
         best = ns.min(axis=0)
         c0 = time.process_time()
-        r = simulate(s, seed=0)
+        r = simulate(s, spec, seed=0)
         cpu = time.process_time() - c0
         points.append({
             "value": h,

@@ -1,4 +1,4 @@
-"""Steps per second per controller at the base configuration (SPEC.md 8), per run.
+"""Steps per second per controller at the base configuration (docs/model.md §8), per run.
 
 For every compiled controller and seeds 0..19 of the base configuration
 (N = 12, M = 24, 40 vertices, T = 1500, UR = 0.25, so 375 plans a run):

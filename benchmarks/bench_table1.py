@@ -175,8 +175,8 @@ def run_measured(cmd: list[str], env) -> dict:
         "cpu_seconds_sampled": sum(cpu.values()),
         # user + system time of the command and every descendant it waited for
         "cpu_seconds_total": cpu_total,
-        "stdout_tail": stdout.strip().splitlines()[-3:],
-        "stderr_tail": stderr.strip().splitlines()[-2:],
+        "stdout_tail": _common.scrub(stdout).strip().splitlines()[-3:],
+        "stderr_tail": _common.scrub(stderr).strip().splitlines()[-2:],
     }
 
 
@@ -266,7 +266,8 @@ def main(argv=None) -> dict:
     try:
         all_variants = variants(tmp)
         chosen = [v for v in args.variants.split(",") if v] or list(all_variants)
-        results = {v: {"command": " ".join(all_variants[v]).replace(tmp, "$TMP"), "runs": []}
+        results = {v: {"command": _common.display(a.replace(tmp, "$TMP") for a in all_variants[v]),
+                       "runs": []}
                    for v in chosen if v in all_variants and args.repeats > 0}  # fmt: skip
         stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started))
         for d in results.values():

@@ -1,4 +1,4 @@
-"""The paper's Table 1 (SPEC.md section 8) run directly with joblib: the lower bound of a sweep.
+"""The paper's Table 1 (docs/model.md §8) run directly with joblib: the lower bound of a sweep.
 
 1,040 runs: 13 distinct configurations (the base and 4 more values of each of
 SR, RV and UR) x 4 controllers (kmeans, hc, hch, hchp) x 20 seeds. The runs

@@ -5,18 +5,21 @@ Run from the repository root::
     PYTHONPATH=src python -m pytest benchmarks/test_kernels_benchmark.py --benchmark-only
 
 Each benchmark calls one compiled kernel from Python, so every figure includes
-numba's dispatch overhead (about 1 us); the scripts ``bench_*.py`` measure
-inside compiled code. Compilation happens in the first, untimed call.
+numba's dispatch overhead (about 1 us for arrays, several us for the planners'
+records); the scripts ``bench_*.py`` measure inside compiled code. Compilation
+happens in the first, untimed call.
 """
 
 import numpy as np
 import pytest
 
-from ctograph import Scenario
+from ctograph import Scenario, Simulation
 from ctograph._kernels import coverage as cov
-from ctograph._kernels.dispatch import plan_nb
+from ctograph._kernels.planner import plan
+from ctograph._kernels.state import Keys, State, TargetState, new_work
 from ctograph._kernels.targets import advance_nb, advance_positions_nb
 from ctograph.controllers import make
+from ctograph.controllers.compiled import rules_of
 from ctograph.simulation import simulate
 from ctograph.world import World
 
@@ -29,18 +32,16 @@ def world(request):
 
 
 def test_advance(benchmark, world):
-    g, t = world.graph, world.targets.copy()
-    args = (g.indptr, g.indices, g.lengths, t.prev, t.next, t.offset, t.length, t.decisions,
-            0.5, True, np.uint64(world.streams.branches_key))  # fmt: skip
+    args = (world.graph.csr, world.targets.copy(), 0.5, True,
+            np.uint64(world.streams.branches_key))  # fmt: skip
     advance_nb(*args)
     benchmark(advance_nb, *args)
 
 
 def test_advance_positions(benchmark, world):
-    g, t = world.graph, world.targets.copy()
-    out = np.empty((t.prev.shape[0], 2))
-    args = (g.indptr, g.indices, g.lengths, g.xy, t.prev, t.next, t.offset, t.length,
-            t.decisions, 0.5, True, np.uint64(world.streams.branches_key), out)  # fmt: skip
+    t = world.targets.copy()
+    out = np.empty((t.n_targets, 2))
+    args = (world.graph.csr, t, 0.5, True, np.uint64(world.streams.branches_key), out)
     advance_positions_nb(*args)
     benchmark(advance_positions_nb, *args)
 
@@ -68,25 +69,27 @@ def test_count(benchmark, n, strategy):
 
 @pytest.mark.parametrize("name", ["hold", "kmeans", "hc", "hch", "hchp"])
 def test_plan_base(benchmark, name):
-    s = Scenario(algorithm=name, n_steps=200)
-    w = World.build(s, 0)
-    r = simulate(s, seed=0, world=w, record=True)
+    """One planning call from Python, ``plan(...)`` with its 8 records, after 100 steps."""
+    s = Scenario(n_steps=200)
+    sim = Simulation(s, name, seed=0)
+    sim.step(100)
+    v = sim.state  # read-only views: the planner gets copies
+    targets = TargetState(*(np.array(a) for a in (v.target_prev, v.target_next, v.target_offset,
+                                                  v.target_length)),
+                          np.zeros(s.n_targets, dtype=np.int64))  # fmt: skip
+    state = State(np.array(v.observers), np.array(v.destinations), targets, np.array(v.targets),
+                  np.array([v.step, v.plan_index], dtype=np.int64))  # fmt: skip
     ctrl = make(name)
-    nf, ni = ctrl.workspace(s)
-    g, t = w.graph, w.targets
+    keys = Keys(np.uint64(0), np.uint64(0), np.uint64(v.controller_key))
     out = np.empty((s.n_observers, 2))
-    args = (ctrl.kernel_id, np.asarray(ctrl.kernel_params(s), dtype=np.float64), 7,
-            np.uint64(w.streams.controller_key), np.ascontiguousarray(r.observers[-1]),
-            np.ascontiguousarray(r.observers[-1]), np.ascontiguousarray(r.targets[0]),
-            t.prev, t.next, t.offset, t.length, g.xy, g.indptr, g.indices, g.lengths,
-            150.0, 150.0, 15.0, 0.5, True, np.zeros(max(nf, 1)),
-            np.zeros(max(ni, 1), dtype=np.int64), out)  # fmt: skip
-    plan_nb(*args)
-    benchmark(plan_nb, *args)
+    args = (ctrl.params_record(s), new_work(*ctrl.workspace(s)), v.plan_index, keys.controller,
+            state, sim.world.graph.csr, rules_of(s), out)  # fmt: skip
+    plan(*args)
+    benchmark(plan, *args)
 
 
 def test_whole_base_run(benchmark):
-    s = Scenario(algorithm="hold")
+    s = Scenario()
     w = World.build(s, 0)
-    simulate(s, seed=0, world=w)
-    benchmark(simulate, s, seed=0, world=w)
+    simulate(s, "hold", seed=0, world=w)
+    benchmark(simulate, s, "hold", seed=0, world=w)
