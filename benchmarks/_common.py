@@ -13,6 +13,7 @@ import os
 import platform
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -224,7 +225,7 @@ def write(name: str, data: dict, started: float, load_before) -> Path:
     }
     path = RESULTS / f"{name}.json"
     path.write_text(json.dumps(doc, indent=1, default=_jsonable) + "\n")
-    print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
+    print(f"wrote {portable(str(path))}", file=sys.stderr)
     return path
 
 
@@ -241,6 +242,72 @@ def _jsonable(x):
     if isinstance(x, np.ndarray):
         return x.tolist()
     raise TypeError(type(x).__name__)
+
+
+def _git(*args, cwd=ROOT) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, check=True,
+                          timeout=60).stdout.strip()  # fmt: skip
+
+
+def is_repository(spec: str) -> bool:
+    """Whether ``spec`` names this repository's own tree (``.``, its root, or nothing)."""
+    return not spec or (os.path.isdir(spec) and Path(spec).resolve() == ROOT)
+
+
+def describe_source(spec: str) -> str:
+    """A portable name of a source: this tree's git revision, another tree's, or the revision."""
+    if is_repository(spec):
+        return git_revision()
+    if os.path.isdir(spec):
+        try:
+            rev = _git("rev-parse", "--short", "HEAD", cwd=spec)
+            dirty = _git("status", "--porcelain", "--untracked-files=no", cwd=spec)
+        except (OSError, subprocess.SubprocessError):
+            return f"<{Path(spec).name}>"
+        return rev + ("+dirty" if dirty else "")
+    return _git("rev-parse", "--short", spec)
+
+
+IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".numba_cache", "results", "results-*")
+
+
+def copy_source(spec: str, where: Path, parts=("src", "benchmarks")) -> Path:
+    """A private copy of the ``parts`` of a source tree in ``where`` (created); returns ``where``.
+
+    ``spec`` is a directory holding ``src/`` (this repository, or another
+    checkout, left untouched: nothing is ever written into it) or a git
+    revision of this repository (exported with ``git archive``). Caches,
+    bytecode and results are not copied, so both sides of a comparison start
+    alike.
+    """
+    where = Path(where)
+    where.mkdir(parents=True, exist_ok=True)
+    if is_repository(spec) or os.path.isdir(spec):
+        src_root = ROOT if is_repository(spec) else Path(spec)
+        for part in parts:
+            if (src_root / part).is_dir():
+                shutil.copytree(src_root / part, where / part, ignore=IGNORE)
+    else:
+        rev = _git("rev-parse", "--verify", f"{spec}^{{commit}}")
+        present = [p for p in parts if _git("ls-tree", "--name-only", rev, p)]
+        tar = subprocess.run(["git", "archive", "--format=tar", rev, *present], cwd=ROOT,
+                             capture_output=True, check=True, timeout=120).stdout  # fmt: skip
+        subprocess.run(["tar", "-x", "-C", str(where)], input=tar, check=True, timeout=120)
+    if not (where / "src" / "ctograph").is_dir():
+        raise FileNotFoundError(f"{spec}: no src/ctograph in it")
+    return where
+
+
+def child_env(tree: Path, cache: Path, **extra) -> dict[str, str]:
+    """Environment of a child Python running the package of ``tree``: nothing of this tree.
+
+    ``PYTHONPATH`` is ``tree/src`` alone and numba compiles into ``cache``.
+    """
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "CTOGRAPH_BENCH_RESULTS")}  # fmt: skip
+    env.update(PYTHONPATH=str(Path(tree) / "src"), NUMBA_CACHE_DIR=str(cache))
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
 
 
 def cpu_seconds(fn, *args, **kwargs):

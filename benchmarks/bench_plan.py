@@ -127,6 +127,8 @@ def main(argv=None) -> dict:
               f" | net median {net['median']:8.2f} p99 {net['p99']:8.2f}", flush=True)  # fmt: skip
     data = {
         "scenario": scenario.to_dict(),
+        "python_call": "plan(params, work, call, key, state, graph, rules, out)",
+        "python_call_arguments": "8 arguments, records of arrays",
         "tsc_hz": hz,
         "timer_overhead_ns": timer_ns,
         "repeats": args.repeats,

@@ -24,7 +24,8 @@ def _load(d) -> str:
 
 
 def _prov(d) -> str:
-    return f"_`{d['command']}`, {d['started']}, {_load(d)}, git {d['machine']['git']}._"
+    cmd = _common.scrub(d["command"])
+    return f"_`{cmd}`, {d['started']}, {_load(d)}, git {d['machine']['git']}._"
 
 
 def machine() -> str:
@@ -67,7 +68,7 @@ def table1() -> str:
             f"| x{d['paper_seconds'] / ref:,.0f} | x{d['mesa_seconds'] / ref:.0f} |"
         )
     cmds = "\n".join(
-        f"- `{n}`: `{v['command']}`"
+        f"- `{n}`: `{_common.scrub(v['command'])}`"
         + (f" (measured by {v['measured']})" if "measured" in v else "")
         for n, v in d["variants"].items()
     )
@@ -143,8 +144,10 @@ def latency() -> str:
     extra = ""
     if hold:
         o = hold["python_raw_us"]["median"] - hold["compiled_us"]["median"]
+        call = d.get("python_call", "plan_nb(...)")
+        note = d.get("python_call_arguments", "23 arguments")
         extra = (
-            f"\n\nDispatch overhead of a Python-side `plan_nb(...)` call (23 arguments): "
+            f"\n\nDispatch overhead of a Python-side `{call}` call ({note}): "
             f"`hold` takes {hold['python_raw_us']['median']:.2f} us from Python against "
             f"{hold['compiled_us']['median']:.2f} us inside compiled code, so about "
             f"{o:.2f} us per call is numba's dispatch and unboxing. Reading the time-stamp "
@@ -272,19 +275,99 @@ def memory() -> str:
     return "\n".join(rows) + "\n\n" + _prov(d)
 
 
+#: The issue's aims for a cold first run (whole process, empty cache), seconds.
+COMPILE_AIMS = {"kmeans": 15.0, "any": 30.0}
+
+
+def _arrow(before, after, key, digits=1) -> str:
+    """``before -> after`` of ``key`` (either may be missing)."""
+    cells = [f"{d[key]:.{digits}f} s" if d and key in d else "–" for d in (before, after)]
+    return " → ".join(cells) if before is not None else cells[1]
+
+
 def compile_() -> str:
     d = _common.read("compile")
     if d is None:
         return "_(run `python benchmarks/bench_compile.py`)_"
-    rows = ["| numba cache | process total | import ctograph | first calls (compile or load) |",
-            "|---|---|---|---|"]  # fmt: skip
-    for label in ("cold", "cached"):
-        c = d[label]
+    if "sources" not in d:  # one process compiling everything (the format before per controller)
+        rows = ["| numba cache | process total | import ctograph | first calls (compile or load) |",
+                "|---|---|---|---|"]  # fmt: skip
+        for label in ("cold", "cached"):
+            c = d[label]
+            rows.append(f"| {label} | {c['process_s']:.1f} s | {c['import_s']:.2f} s "
+                        f"| {sum(c['first_call_s'].values()):.2f} s |")  # fmt: skip
+        return "\n".join(rows) + "\n\n" + _prov(d)
+    src = d["sources"]
+    order = [k for k in ("before", "after") if k in src] + sorted(set(src) - {"before", "after"})
+    after = src.get("after") or src[order[-1]]
+    before = src.get("before") if after is not src.get("before") else None
+    names = list(after["controllers"]) + [
+        n for n in (before or {}).get("controllers", {}) if n not in after["controllers"]
+    ]
+    head = (f"`{before['source']}` → `{after['source']}`" if before else f"`{after['source']}`")
+    rows = [
+        f"| controller ({head}) | cold: first run | cold: whole process | cold: process CPU "
+        "| cached: first run | cached: whole process | cache written |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def get(s, name, which):
+        if s is None:
+            return None
+        if name == "*":
+            return s.get("all", {}).get(which)
+        return s["controllers"].get(name, {}).get(which)
+
+    def cache(s, name):
+        c = get(s, name, "cold")
+        return f"{c['cache_mb']:.1f} MB" if c else "–"
+
+    for name in [*names, "*"]:
+        bc, ac = get(before, name, "cold"), get(after, name, "cold")
+        bk, ak = get(before, name, "cached"), get(after, name, "cached")
+        if ac is None and bc is None:
+            continue
+        label = "all of them, one process" if name == "*" else f"`{name}`"
+        size = (f"{cache(before, name)} → {cache(after, name)}" if before else cache(after, name))
         rows.append(
-            f"| {label} | {c['process_s']:.1f} s | {c['import_s']:.2f} s "
-            f"| {sum(c['first_call_s'].values()):.2f} s |"
+            f"| {label} | {_arrow(bc, ac, 'first_run_total_s')} | {_arrow(bc, ac, 'process_s')} "
+            f"| {_arrow(bc, ac, 'process_cpu_s')} | {_arrow(bk, ak, 'first_run_total_s', 2)} "
+            f"| {_arrow(bk, ak, 'process_s', 2)} | {size} |"
         )
-    return "\n".join(rows) + "\n\n" + _prov(d)
+    imports = []
+    for s in (before, after):
+        if s:
+            xs = sorted(c[w]["import_s"] for c in s["controllers"].values() for w in c)
+            imports.append(f"`{s['source']}` {xs[len(xs) // 2]:.2f} s")
+    cold = {n: c["cold"]["process_s"] for n, c in after["controllers"].items()}
+    aims = ""
+    if cold:
+        worst = max(cold, key=cold.get)
+        k = cold.get("kmeans")
+        met = (k is None or k < COMPILE_AIMS["kmeans"]) and cold[worst] < COMPILE_AIMS["any"]
+        aims = (
+            f"\n\nAim (the issue): a cold first run under {COMPILE_AIMS['kmeans']:.0f} s for "
+            f"`kmeans` and under {COMPILE_AIMS['any']:.0f} s for any controller, whole process. "
+            + (f"`kmeans` {k:.1f} s; " if k is not None else "")
+            + f"slowest `{worst}` {cold[worst]:.1f} s: {'met' if met else 'not met'}."
+        )
+    provs = "\n".join(
+        f"- `{s['source']}` ({label}): _`{s['command']}`, {s['started']}, load average "
+        f"{s['load_before']} -> {s['load_after']}._"
+        for label, s in ((k, src[k]) for k in order)
+    )
+    return (
+        "\n".join(rows)
+        + "\n\nEach row: fresh processes with an empty numba cache of their own (*cold*), then "
+        "a second process on that cache (*cached*); *first run* is the first `simulate` call "
+        "(T = 20) in the process, *whole process* from launch to exit, *cache written* the "
+        "machine code the cold process stored. Median import of ctograph: "
+        + ", ".join(imports)
+        + "."
+        + aims
+        + "\n\n"
+        + provs
+    )
 
 
 def kernels() -> str:
