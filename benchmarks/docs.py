@@ -304,7 +304,7 @@ def compile_() -> str:
     names = list(after["controllers"]) + [
         n for n in (before or {}).get("controllers", {}) if n not in after["controllers"]
     ]
-    head = (f"`{before['source']}` → `{after['source']}`" if before else f"`{after['source']}`")
+    head = f"`{before['source']}` → `{after['source']}`" if before else f"`{after['source']}`"
     rows = [
         f"| controller ({head}) | cold: first run | cold: whole process | cold: process CPU "
         "| cached: first run | cached: whole process | cache written |",
@@ -328,7 +328,7 @@ def compile_() -> str:
         if ac is None and bc is None:
             continue
         label = "all of them, one process" if name == "*" else f"`{name}`"
-        size = (f"{cache(before, name)} → {cache(after, name)}" if before else cache(after, name))
+        size = f"{cache(before, name)} → {cache(after, name)}" if before else cache(after, name)
         rows.append(
             f"| {label} | {_arrow(bc, ac, 'first_run_total_s')} | {_arrow(bc, ac, 'process_s')} "
             f"| {_arrow(bc, ac, 'process_cpu_s')} | {_arrow(bk, ak, 'first_run_total_s', 2)} "
