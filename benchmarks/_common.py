@@ -298,6 +298,13 @@ def copy_source(spec: str, where: Path, parts=("src", "benchmarks")) -> Path:
     return where
 
 
+def compile_bytecode(tree: Path) -> None:
+    """Compile the bytecode of a copied tree (as an installed package has it), untimed."""
+    dirs = [str(Path(tree) / d) for d in ("src", "benchmarks") if (Path(tree) / d).is_dir()]
+    subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs], check=True,
+                   capture_output=True, timeout=600)  # fmt: skip
+
+
 def child_env(tree: Path, cache: Path, **extra) -> dict[str, str]:
     """Environment of a child Python running the package of ``tree``: nothing of this tree.
 

@@ -104,9 +104,7 @@ def child(tree: Path, cache: Path, names: list[str]) -> dict:
 def prepare(spec: str, where: Path) -> Path:
     """A private copy of the source's ``src/`` with its bytecode compiled (untimed)."""
     tree = _common.copy_source(spec, where, parts=("src",))
-    env = _common.child_env(tree, where / "unused-numba-cache")
-    subprocess.run([sys.executable, "-m", "compileall", "-q", str(tree / "src")], env=env,
-                   check=True, capture_output=True, timeout=600)  # fmt: skip
+    _common.compile_bytecode(tree)
     return tree
 
 

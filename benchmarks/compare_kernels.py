@@ -1,23 +1,28 @@
-"""Simulation throughput of the current core kernels against those of an earlier revision.
+"""Simulation throughput of this tree against an earlier revision, on ``hold`` runs.
 
-Builds a copy of the package in a temporary directory whose core kernels
-(``_kernels/{coverage,targets,observers,loop,random}.py``) are taken from the
-git revision ``--base`` (the rest of the package as it is now), then runs the
-same ``hold`` simulations with both, each in its own process and numba cache,
-and reports CPU time per target-step. ``hold`` plans nothing, so this is the
-cost of the simulation itself: moving observers, moving and placing targets,
-counting coverage.
+Runs the same ``hold`` simulations with the package of the git revision
+``--base`` (exported whole with ``git archive``; or a directory holding
+another checkout) and with this working tree, each from a private copy in its
+own process and numba cache, and reports CPU time per target-step. ``hold``
+plans nothing, so this is the cost of the simulation itself: moving
+observers, moving and placing targets, counting coverage, and the run's
+set-up. Both must give the same rho in every case.
+
+(Until the kernel records came, the kernels of ``--base`` were grafted into a
+copy of the current package; the current loop no longer takes the old
+kernels' arguments, so the whole package of the revision is run instead, by
+the call both APIs share: ``ctograph.simulate(scenario, "hold", seed,
+world=world)``.)
 
 Usage::
 
-    python benchmarks/compare_kernels.py [--base fefdd21]
+    python benchmarks/compare_kernels.py [--base fefdd21] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -26,7 +31,6 @@ from pathlib import Path
 
 import _common
 
-KERNELS = ("coverage", "targets", "observers", "loop", "random")
 CASES = [
     # (M, N, SR)
     (24, 12, 15.0),
@@ -41,10 +45,10 @@ CASES = [
 
 CHILD = r"""
 import json, sys, time
-from ctograph import Scenario
-from ctograph.simulation import simulate
-from ctograph.world import World
 import ctograph
+from ctograph import Scenario
+from ctograph.world import World
+simulate = ctograph.simulate
 out = []
 for m, n, sr in json.loads(sys.argv[1]):
     steps = 1500 if m * n <= 100_000 else 60
@@ -59,38 +63,30 @@ for m, n, sr in json.loads(sys.argv[1]):
     out.append({"M": m, "N": n, "SR": sr, "steps": steps, "cpu_s": min(cpu),
                 "ns_per_target_step": min(cpu) / (m * steps) * 1e9,
                 "rho": r.rho})
-print(json.dumps({"package": ctograph.__file__, "cases": out}))
+print(json.dumps({"cases": out}))
 """
 
 
-def old_package(base: str, where: Path) -> Path:
-    pkg = where / "ctograph"
-    shutil.copytree(_common.SRC / "ctograph", pkg, ignore=shutil.ignore_patterns("__pycache__"))
-    for name in KERNELS:
-        rel = f"src/ctograph/_kernels/{name}.py"
-        text = subprocess.run(["git", "show", f"{base}:{rel}"], cwd=_common.ROOT,
-                              capture_output=True, text=True, check=True).stdout  # fmt: skip
-        (pkg / "_kernels" / f"{name}.py").write_text(text)
-    return where
-
-
-def run(path: Path, cache: Path) -> dict:
-    env = _common.subprocess_env(NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(path))
-    p = subprocess.run([sys.executable, "-c", CHILD, json.dumps(CASES)], env=env,
-                       capture_output=True, text=True, check=True, cwd="/")  # fmt: skip
+def run(tree: Path, cache: Path, cases) -> dict:
+    _common.compile_bytecode(tree)
+    env = _common.child_env(tree, cache)
+    p = subprocess.run([sys.executable, "-c", CHILD, json.dumps(cases)], env=env,
+                       capture_output=True, text=True, check=True, cwd=tree)  # fmt: skip
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", default="fefdd21", help="git revision of the old kernels")
+    ap.add_argument("--base", default="fefdd21",
+                    help="git revision (or a checkout's directory) to compare with")  # fmt: skip
+    ap.add_argument("--quick", action="store_true", help="the first three cases only")
     args = ap.parse_args(argv)
     started, load_before = time.time(), _common.load()
+    cases = CASES[:3] if args.quick else CASES
     with tempfile.TemporaryDirectory(prefix="ctograph-compare-") as tmp:
         tmp = Path(tmp)
-        old_pkg = old_package(args.base, tmp / "old")
-        old = run(old_pkg, tmp / "cache-old")
-        new = run(_common.SRC, tmp / "cache-new")
+        old = run(_common.copy_source(args.base, tmp / "old", ("src",)), tmp / "cache-old", cases)
+        new = run(_common.copy_source("", tmp / "new", ("src",)), tmp / "cache-new", cases)
     rows = []
     for a, b in zip(old["cases"], new["cases"], strict=True):
         assert a["rho"] == b["rho"], "the two versions disagree"
@@ -101,7 +97,8 @@ def main(argv=None) -> dict:
         print(f"M={r['M']:<7d} N={r['N']:<5d} SR={r['SR']:<5g} old {r['old_ns']:7.2f} "
               f"new {r['new_ns']:7.2f} ns/target-step  x{r['speedup']:.2f}",
               flush=True)  # fmt: skip
-    _common.write("compare_kernels", {"base": args.base, "cases": rows}, started, load_before)
+    data = {"base": _common.describe_source(args.base), "compared": "package", "cases": rows}
+    _common.write("compare_kernels", data, started, load_before)
     return {"cases": rows}
 
 

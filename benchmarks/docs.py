@@ -380,12 +380,12 @@ def kernels() -> str:
             f"| {r['M']:,} | {r['N']:,} | {r['SR']:g} | {r['old_ns']:.2f} ns "
             f"| {r['new_ns']:.2f} ns | x{r['speedup']:.2f} |"
         )
+    what = (f"the whole package at `{d['base']}` (before) and the working tree (after)"
+            if d.get("compared") == "package"
+            else f"kernels of `{d['base']}` (before) and of the working tree (after)")  # fmt: skip
     return (
-        f"CPU time per target-step of `hold` runs, kernels of `{d['base']}` (before) and of "
-        "the working tree (after); both give the same rho in every case.\n\n"
-        + "\n".join(rows)
-        + "\n\n"
-        + _prov(d)
+        f"CPU time per target-step of `hold` runs, {what}; both give the same rho in every "
+        "case.\n\n" + "\n".join(rows) + "\n\n" + _prov(d)
     )
 
 
