@@ -254,16 +254,18 @@ def is_repository(spec: str) -> bool:
     return not spec or (os.path.isdir(spec) and Path(spec).resolve() == ROOT)
 
 
-def describe_source(spec: str) -> str:
-    """A portable name of a source: this tree's git revision, another tree's, or the revision."""
-    if is_repository(spec):
-        return git_revision()
-    if os.path.isdir(spec):
+def describe_source(spec: str, parts=("src",)) -> str:
+    """A portable name of a source: its git revision, ``+dirty`` if its ``parts`` have changes.
+
+    ``spec`` as in :func:`copy_source`; only the parts that are copied count.
+    """
+    if is_repository(spec) or os.path.isdir(spec):
+        where = ROOT if is_repository(spec) else Path(spec)
         try:
-            rev = _git("rev-parse", "--short", "HEAD", cwd=spec)
-            dirty = _git("status", "--porcelain", "--untracked-files=no", cwd=spec)
+            rev = _git("rev-parse", "--short", "HEAD", cwd=where)
+            dirty = _git("status", "--porcelain", "--untracked-files=no", "--", *parts, cwd=where)
         except (OSError, subprocess.SubprocessError):
-            return f"<{Path(spec).name}>"
+            return f"<{where.name}>"
         return rev + ("+dirty" if dirty else "")
     return _git("rev-parse", "--short", spec)
 

@@ -265,7 +265,7 @@ def main(argv=None) -> dict:
     for side, source in sides.items():
         trees[side] = _common.copy_source(source, tmp / side)
         _common.compile_bytecode(trees[side])
-        described[side] = _common.describe_source(source)
+        described[side] = _common.describe_source(source, ("src", "benchmarks"))
     argv_of = {"base": base_args, "ours": ours_args}
     print(f"{spec['script']} {' '.join(ours_args)}: baseline {described['base']} against ours "
           f"{described['ours']}; {a.pairs} pairs, order {a.order}, load {load_before}",

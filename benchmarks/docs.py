@@ -339,17 +339,26 @@ def compile_() -> str:
         if s:
             xs = sorted(c[w]["import_s"] for c in s["controllers"].values() for w in c)
             imports.append(f"`{s['source']}` {xs[len(xs) // 2]:.2f} s")
-    cold = {n: c["cold"]["process_s"] for n, c in after["controllers"].items()}
     aims = ""
-    if cold:
-        worst = max(cold, key=cold.get)
-        k = cold.get("kmeans")
-        met = (k is None or k < COMPILE_AIMS["kmeans"]) and cold[worst] < COMPILE_AIMS["any"]
+    ctrls = after["controllers"]
+    if ctrls:
+        parts = []
+        for key, what in (("process_s", "wall"), ("process_cpu_s", "CPU")):
+            cold = {n: c["cold"][key] for n, c in ctrls.items()}
+            worst = max(cold, key=cold.get)
+            k = cold.get("kmeans")
+            met = (k is None or k < COMPILE_AIMS["kmeans"]) and cold[worst] < COMPILE_AIMS["any"]
+            parts.append(
+                f"by {what} time, "
+                + (f"`kmeans` {k:.1f} s, " if k is not None else "")
+                + f"slowest `{worst}` {cold[worst]:.1f} s: {'met' if met else 'not met'}"
+            )
         aims = (
             f"\n\nAim (the issue): a cold first run under {COMPILE_AIMS['kmeans']:.0f} s for "
-            f"`kmeans` and under {COMPILE_AIMS['any']:.0f} s for any controller, whole process. "
-            + (f"`kmeans` {k:.1f} s; " if k is not None else "")
-            + f"slowest `{worst}` {cold[worst]:.1f} s: {'met' if met else 'not met'}."
+            f"`kmeans` and under {COMPILE_AIMS['any']:.0f} s for any controller (whole process). "
+            + "; ".join(parts)[:1].upper()
+            + "; ".join(parts)[1:]
+            + "."
         )
     provs = "\n".join(
         f"- `{s['source']}` ({label}): _`{s['command']}`, {s['started']}, load average "
