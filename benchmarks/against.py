@@ -217,7 +217,7 @@ def report(summary: dict, tolerance: float) -> str:
     for n, s in summary.items():
         lines.append(
             f"{n:{width}s}  {_fmt(s['base_median']):>10s}  {_fmt(s['ours_median']):>10s}  "
-            f"{s['ratio_median']:6.3f} ({s['ratio_min']:.3f}-{s['ratio_max']:.3f})"
+            f"{s['ratio_median']:6.3f} ({s['ratio_min']:.3f} to {s['ratio_max']:.3f})"
             f"{'':13s}{s['verdict']}"
         )
     counts = {v: sum(s["verdict"] == v for s in summary.values())
@@ -245,14 +245,14 @@ def main(argv=None) -> dict:
     ap.add_argument("--base-args", default=None,
                     help="the baseline script's options, if they differ (one string)")  # fmt: skip
     ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
-    ap.add_argument("args", nargs=argparse.REMAINDER,
-                    help="options for both scripts, after --")  # fmt: skip
-    a = ap.parse_args(argv)
+    ap.epilog = "Options after -- go to both benchmark scripts (default: none, or --quick's)."
+    argv = sys.argv[1:] if argv is None else list(argv)
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
+    a = ap.parse_args(argv[: argv.index("--")] if "--" in argv else argv)
     bench = ALIASES.get(a.bench, a.bench)
     if bench not in BENCHES:
         ap.error(f"unknown benchmark {a.bench!r}: one of {', '.join(BENCHES)}")
     spec = BENCHES[bench]
-    extra = [x for x in a.args if x != "--"] if a.args else []
     if extra:
         ours_args = extra
     else:
