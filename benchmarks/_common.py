@@ -11,7 +11,9 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -153,10 +155,41 @@ def load() -> list[float]:
         return []
 
 
+def portable(arg: str) -> str:
+    """``arg`` as a command anyone can type from the repository root: no machine's paths.
+
+    An interpreter becomes ``python``, a path inside the repository becomes
+    relative to its root, and any other absolute path ``<its name>``.
+    """
+    interpreter = re.fullmatch(r"python[0-9.]*", os.path.basename(arg))
+    if arg == sys.executable or (os.path.isabs(arg) and interpreter):
+        return "python"
+    if os.path.isabs(arg) or os.path.exists(arg):
+        full = Path(os.path.abspath(arg))
+        if full == ROOT or ROOT in full.parents:
+            return os.path.relpath(full, ROOT)
+        if os.path.isabs(arg):
+            return f"<{full.name}>"
+    return arg
+
+
+def _quote(arg: str) -> str:
+    return shlex.quote(arg) if not arg or re.search(r"[\s'\"\\;&|]", arg) else arg
+
+
+def display(cmd) -> str:
+    """A child's command line (a list of arguments) for the records, with :func:`portable`."""
+    return " ".join(_quote(portable(str(a))) for a in cmd)
+
+
+def scrub(text: str) -> str:
+    """``text`` (a child's output) with the interpreter's and the repository's paths removed."""
+    return text.replace(sys.executable, "python").replace(str(ROOT) + os.sep, "")
+
+
 def command() -> str:
-    """The command line that is running, relative to the repository root."""
-    argv = [os.path.relpath(a, ROOT) if os.path.exists(a) else a for a in sys.argv]
-    return "python " + " ".join(shlex.quote(a) for a in argv)
+    """The command line that is running, as one would type it at the repository root."""
+    return "python " + display(sys.argv)
 
 
 def summary(values, unit_scale: float = 1.0) -> dict:
@@ -192,7 +225,7 @@ def write(name: str, data: dict, started: float, load_before) -> Path:
     }
     path = RESULTS / f"{name}.json"
     path.write_text(json.dumps(doc, indent=1, default=_jsonable) + "\n")
-    print(f"wrote {path.relative_to(ROOT)}", file=sys.stderr)
+    print(f"wrote {portable(str(path))}", file=sys.stderr)
     return path
 
 
@@ -209,6 +242,81 @@ def _jsonable(x):
     if isinstance(x, np.ndarray):
         return x.tolist()
     raise TypeError(type(x).__name__)
+
+
+def _git(*args, cwd=ROOT) -> str:
+    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, check=True,
+                          timeout=60).stdout.strip()  # fmt: skip
+
+
+def is_repository(spec: str) -> bool:
+    """Whether ``spec`` names this repository's own tree (``.``, its root, or nothing)."""
+    return not spec or (os.path.isdir(spec) and Path(spec).resolve() == ROOT)
+
+
+def describe_source(spec: str, parts=("src",)) -> str:
+    """A portable name of a source: its git revision, ``+dirty`` if its ``parts`` have changes.
+
+    ``spec`` as in :func:`copy_source`; only the parts that are copied count.
+    """
+    if is_repository(spec) or os.path.isdir(spec):
+        where = ROOT if is_repository(spec) else Path(spec)
+        try:
+            rev = _git("rev-parse", "--short", "HEAD", cwd=where)
+            dirty = _git("status", "--porcelain", "--untracked-files=no", "--", *parts, cwd=where)
+        except (OSError, subprocess.SubprocessError):
+            return f"<{where.name}>"
+        return rev + ("+dirty" if dirty else "")
+    return _git("rev-parse", "--short", spec)
+
+
+IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", ".numba_cache", "results", "results-*")
+
+
+def copy_source(spec: str, where: Path, parts=("src", "benchmarks")) -> Path:
+    """A private copy of the ``parts`` of a source tree in ``where`` (created); returns ``where``.
+
+    ``spec`` is a directory holding ``src/`` (this repository, or another
+    checkout, left untouched: nothing is ever written into it) or a git
+    revision of this repository (exported with ``git archive``). Caches,
+    bytecode and results are not copied, so both sides of a comparison start
+    alike.
+    """
+    where = Path(where)
+    where.mkdir(parents=True, exist_ok=True)
+    if is_repository(spec) or os.path.isdir(spec):
+        src_root = ROOT if is_repository(spec) else Path(spec)
+        for part in parts:
+            if (src_root / part).is_dir():
+                shutil.copytree(src_root / part, where / part, ignore=IGNORE)
+    else:
+        rev = _git("rev-parse", "--verify", f"{spec}^{{commit}}")
+        present = [p for p in parts if _git("ls-tree", "--name-only", rev, p)]
+        tar = subprocess.run(["git", "archive", "--format=tar", rev, *present], cwd=ROOT,
+                             capture_output=True, check=True, timeout=120).stdout  # fmt: skip
+        subprocess.run(["tar", "-x", "-C", str(where)], input=tar, check=True, timeout=120)
+    if not (where / "src" / "ctograph").is_dir():
+        raise FileNotFoundError(f"{spec}: no src/ctograph in it")
+    return where
+
+
+def compile_bytecode(tree: Path) -> None:
+    """Compile the bytecode of a copied tree (as an installed package has it), untimed."""
+    dirs = [str(Path(tree) / d) for d in ("src", "benchmarks") if (Path(tree) / d).is_dir()]
+    subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs], check=True,
+                   capture_output=True, timeout=600)  # fmt: skip
+
+
+def child_env(tree: Path, cache: Path, **extra) -> dict[str, str]:
+    """Environment of a child Python running the package of ``tree``: nothing of this tree.
+
+    ``PYTHONPATH`` is ``tree/src`` alone and numba compiles into ``cache``.
+    """
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "CTOGRAPH_BENCH_RESULTS")}  # fmt: skip
+    env.update(PYTHONPATH=str(Path(tree) / "src"), NUMBA_CACHE_DIR=str(cache))
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
 
 
 def cpu_seconds(fn, *args, **kwargs):
