@@ -277,10 +277,8 @@ def predict_nb(graph, targets, distance, u_turns, max_paths, pts, weights, first
     returns the number of points.
     """
     return predict_packed_nb(
-        graph.xy, graph.indptr, graph.indices, graph.lengths, targets.prev, targets.next,
-        targets.offset, targets.length, distance, u_turns, max_paths, pts, weights, first,
-        counts,
-    )  # fmt: skip
+        graph, targets, distance, u_turns, max_paths, pts, weights, first, counts
+    )
 
 
 @njit(cache=True)

@@ -1,4 +1,4 @@
-"""The k-means controllers (docs/model.md §6.3, §6.4): Lloyd's iterations and the destination rule."""
+"""The k-means controllers (model §6.3, §6.4): Lloyd's iterations and the destination rule."""
 
 import warnings
 

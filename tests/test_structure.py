@@ -1,4 +1,4 @@
-"""The package's shape: no import cycles, narrow signatures, no borrowed private names, one-way data.
+"""The package's shape: no import cycles, narrow signatures, no borrowed private names.
 
 Read from the source alone (nothing is imported): every ``import`` anywhere in a
 file counts, also those inside functions.
