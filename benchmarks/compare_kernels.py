@@ -8,15 +8,17 @@ plans nothing, so this is the cost of the simulation itself: moving
 observers, moving and placing targets, counting coverage, and the run's
 set-up. Both must give the same rho in every case.
 
-(Until the kernel records came, the kernels of ``--base`` were grafted into a
-copy of the current package; the current loop no longer takes the old
-kernels' arguments, so the whole package of the revision is run instead, by
-the call both APIs share: ``ctograph.simulate(scenario, "hold", seed,
-world=world)``.)
+The default base, ``c5f1717``, is the parent of the commit that optimised the
+core kernels (``6aa50a2``); its core kernels (``_kernels/{coverage,targets,
+observers,loop,random}.py``) are those of ``fefdd21``, which this script used
+to graft into a copy of the current package. The current loop no longer takes
+the old kernels' arguments, so the whole package of the revision is run
+instead (``fefdd21``'s own package does not import on its own), by the call
+both APIs share: ``ctograph.simulate(scenario, "hold", seed, world=world)``.
 
 Usage::
 
-    python benchmarks/compare_kernels.py [--base fefdd21] [--quick]
+    python benchmarks/compare_kernels.py [--base c5f1717] [--quick]
 """
 
 from __future__ import annotations
@@ -71,13 +73,15 @@ def run(tree: Path, cache: Path, cases) -> dict:
     _common.compile_bytecode(tree)
     env = _common.child_env(tree, cache)
     p = subprocess.run([sys.executable, "-c", CHILD, json.dumps(cases)], env=env,
-                       capture_output=True, text=True, check=True, cwd=tree)  # fmt: skip
+                       capture_output=True, text=True, cwd=tree)  # fmt: skip
+    if p.returncode != 0:
+        raise RuntimeError(f"the package failed:\n{_common.scrub(p.stderr)[-2000:]}")
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", default="fefdd21",
+    ap.add_argument("--base", default="c5f1717",
                     help="git revision (or a checkout's directory) to compare with")  # fmt: skip
     ap.add_argument("--quick", action="store_true", help="the first three cases only")
     args = ap.parse_args(argv)

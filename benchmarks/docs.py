@@ -351,7 +351,8 @@ def compile_() -> str:
             parts.append(
                 f"by {what} time, "
                 + (f"`kmeans` {k:.1f} s, " if k is not None else "")
-                + f"slowest `{worst}` {cold[worst]:.1f} s: {'met' if met else 'not met'}"
+                + f"slowest of the {len(cold)} measured `{worst}` {cold[worst]:.1f} s: "
+                + ("met" if met else "not met")
             )
         aims = (
             f"\n\nAim (the issue): a cold first run under {COMPILE_AIMS['kmeans']:.0f} s for "
