@@ -67,7 +67,8 @@ def child(field, value, name, steps) -> dict:
     p = subprocess.run([sys.executable, "-c", CHILD, field, str(value), name, str(steps)],
                        env=env, capture_output=True, text=True, cwd=_common.ROOT)  # fmt: skip
     if p.returncode != 0:
-        return {"error": p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "failed"}
+        err = _common.scrub(p.stderr).strip()
+        return {"error": err.splitlines()[-1] if err else "failed"}
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
