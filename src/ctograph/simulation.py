@@ -31,10 +31,13 @@ from ctograph.constraints import ConfigError
 from ctograph.controllers import Controller, ControllerSpec, StateView
 from ctograph.controllers.compiled import CompiledController, rules_of
 from ctograph.result import RunResult
-from ctograph.targets import positions_np
+from ctograph.targets import positions
 from ctograph.world import World
 
 __all__ = ["BACKENDS", "ControllerOutputError", "Simulation", "Snapshot", "simulate"]
+
+#: Parameter record types whose compiled loop this process has already loaded or compiled.
+_WARM: set = set()
 
 #: ``compiled``: one compiled loop per ``step`` call when the controller has a kernel;
 #: ``numba``: a Python loop over the compiled step kernels; ``numpy``: a Python loop
@@ -157,7 +160,7 @@ class Simulation:
             observers,
             observers.copy(),
             targets,
-            positions_np(world.graph, targets),
+            positions(world.graph, targets, "numpy" if backend == "numpy" else "numba"),
             np.zeros(2, dtype=np.int64),
         )
         self._counts = np.zeros(s.n_steps, dtype=np.int64)
@@ -257,12 +260,13 @@ class Simulation:
         if self.backend == "numpy":
             return
         if self._engine == "compiled":
-            loop = self._loop()
-            empty = np.zeros(0, dtype=np.int64)
-            loop(
-                self._params, self._work, self._state, self._graph, self._rules, self._keys,
-                0, empty, self._tracks,
-            )  # fmt: skip
+            if type(self._params) not in _WARM:
+                empty = np.zeros(0, dtype=np.int64)
+                self._loop()(
+                    self._params, self._work, self._state, self._graph, self._rules,
+                    self._keys, 0, empty, self._tracks,
+                )  # fmt: skip
+                _WARM.add(type(self._params))
         else:
             self._ensure_counter()
         self._warm = True

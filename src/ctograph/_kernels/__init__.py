@@ -23,6 +23,9 @@ from numba import njit
 JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 jit = njit(**JIT_OPTIONS)
+#: For small kernels on the hot path: inlined into their callers in numba's IR, so that
+#: records of arrays passed to them cost no call (and no reference counting).
+inline = njit(inline="always", **JIT_OPTIONS)
 
 _HERE = Path(__file__).resolve().parent
 

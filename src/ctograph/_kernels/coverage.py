@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ctograph._kernels import jit
+from ctograph._kernels import inline, jit
 
 #: Strategies of :func:`strategy_nb`.
 SCAN = 0
@@ -292,7 +292,7 @@ def counter_nb(n_observers, n_points, width, height, sensor_range):
     )
 
 
-@jit
+@inline
 def count_with_nb(counter, observers, points, sensor_range):
     """:func:`count_nb` by the counter's strategy (the same count, faster)."""
     c = counter

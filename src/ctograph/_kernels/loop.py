@@ -15,7 +15,7 @@ specialised per planner (by the type of its parameter record, see
 import numpy as np
 from numba import njit
 
-from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels import JIT_OPTIONS, inline, jit
 from ctograph._kernels.coverage import count_with_nb, counter_nb
 from ctograph._kernels.observers import clip_nb, move_nb
 from ctograph._kernels.planner import plan
@@ -24,13 +24,13 @@ from ctograph._kernels.state import COMMANDS, STEP
 from ctograph._kernels.targets import advance_positions_nb
 
 
-@jit
+@inline
 def is_update_nb(t, rules):
     """Whether step ``t`` is an update step (docs/model.md §4)."""
     return rules.lossy or t % rules.period == 0
 
 
-@jit
+@inline
 def command_nb(new, destinations, t, rules, losses_key):
     """Clip the plan ``new`` (N, 2) to the field and give it to the observers that receive it.
 
@@ -44,7 +44,7 @@ def command_nb(new, destinations, t, rules, losses_key):
             destinations[k, 1] = new[k, 1]
 
 
-@jit
+@inline
 def physics_nb(state, graph, rules, branches_key, counter):
     """Sub-steps 2-4 of a step: observers move, targets move, count_t is returned.
 

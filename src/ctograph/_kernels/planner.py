@@ -33,7 +33,7 @@ def plan(params, work, call, key, state, graph, rules, out):
     _PLANNERS[type(params)](params, work, call, key, state, graph, rules, out)
 
 
-@overload(plan, jit_options={"cache": False})
+@overload(plan, inline="always", jit_options={"cache": False})
 def _plan_compiled(params, work, call, key, state, graph, rules, out):
     # Resolved while compiling: the caller is specialised on the record type.
     kernel = _PLANNERS.get(getattr(params, "instance_class", None))
