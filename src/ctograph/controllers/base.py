@@ -127,19 +127,85 @@ def register(cls: type[Controller]) -> type[Controller]:
     return cls
 
 
+#: Entry point group through which installed packages offer controllers.
+ENTRY_POINT_GROUP = "ctograph.controllers"
+_ENTRY_POINTS_LOADED = False
+
+
+def _load_entry_points() -> None:
+    """Register the controllers that installed packages declare (once per process)."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    import warnings
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            cls = ep.load()
+        except Exception as exc:  # a broken plug-in must not break the others
+            warnings.warn(f"controller entry point {ep.name!r} ({ep.value}) failed: {exc}",
+                          RuntimeWarning, stacklevel=2)  # fmt: skip
+            continue
+        if isinstance(cls, type) and issubclass(cls, Controller):
+            _REGISTRY.setdefault(ep.name, cls)
+
+
 def available() -> tuple[str, ...]:
-    """Names of the registered controllers."""
+    """Names of the registered controllers (installed plug-ins included)."""
+    _load_entry_points()
     return tuple(sorted(_REGISTRY))
 
 
-def get(name: str) -> type[Controller]:
-    """The controller class registered as ``name``; ConfigError if unknown."""
+def _unknown(name) -> ConfigError:
+    return ConfigError(
+        f"algorithm={name!r}: unknown controller (allowed: {', '.join(available())}, "
+        "or an import path module:Class)"
+    )
+
+
+def resolve(name: str) -> tuple[str, type[Controller]]:
+    """The canonical name and the class of a controller.
+
+    ``name`` is a registered name, an installed plug-in's entry point name, or
+    an import path ``package.module:Class`` of a :class:`Controller` subclass
+    (which is then registered under that path, so that worker processes find
+    it the same way).
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise _unknown(name)
+    name = name.strip()
+    if name in _REGISTRY:
+        return name, _REGISTRY[name]
+    _load_entry_points()
+    if name in _REGISTRY:
+        return name, _REGISTRY[name]
+    if ":" not in name:
+        raise _unknown(name)
+    module_name, _, attr = name.partition(":")
+    import importlib
+
     try:
-        return _REGISTRY[name.strip()]
-    except (KeyError, TypeError, AttributeError):
+        module = importlib.import_module(module_name)
+    except Exception as exc:
         raise ConfigError(
-            f"algorithm={name!r}: unknown controller (allowed: {', '.join(available())})"
+            f"algorithm={name!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})"
         ) from None
+    cls = getattr(module, attr, None)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        what = "nothing" if cls is None else type(cls).__name__
+        raise ConfigError(
+            f"algorithm={name!r}: {attr!r} in {module_name!r} is {what}, "
+            "not a ctograph.controllers.Controller subclass"
+        )
+    _REGISTRY[name] = cls
+    return name, cls
+
+
+def get(name: str) -> type[Controller]:
+    """The controller class of ``name`` (see :func:`resolve`); ConfigError if unknown."""
+    return resolve(name)[1]
 
 
 def make(name: str, **params) -> Controller:

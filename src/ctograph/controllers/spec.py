@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ctograph.constraints import ConfigError
-from ctograph.controllers.base import Controller, get, make, validate_params
+from ctograph.controllers.base import Controller, make, resolve, validate_params
 
 __all__ = ["DEFAULT_CONTROLLER", "ControllerSpec"]
 
@@ -27,7 +27,8 @@ class ControllerSpec:
     Parameters
     ----------
     name : str, default ``DEFAULT_CONTROLLER``
-        Registered controller name (``ctograph.controllers.available()``).
+        Registered controller name (``ctograph.controllers.available()``), an
+        installed plug-in's name, or an import path ``package.module:Class``.
     params : mapping, default {}
         Parameters overriding the controller's defaults; stored with every
         default filled in, so that two specs of the same controller are equal
@@ -45,9 +46,9 @@ class ControllerSpec:
     def __post_init__(self):
         if not isinstance(self.params, Mapping):
             raise ConfigError(f"params={self.params!r}: must be a table of controller parameters")
-        cls = get(self.name)
-        object.__setattr__(self, "name", cls.name)
-        object.__setattr__(self, "params", validate_params(cls.name, cls.PARAMS, dict(self.params)))
+        name, cls = resolve(self.name)
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "params", validate_params(name, cls.PARAMS, dict(self.params)))
 
     @classmethod
     def of(cls, controller: str | ControllerSpec | Controller | None) -> ControllerSpec:
@@ -65,7 +66,7 @@ class ControllerSpec:
         if isinstance(controller, Controller):
             name = controller.name or type(controller).__name__
             try:
-                registered = get(name) is type(controller)
+                registered = resolve(name)[1] is type(controller)
             except ConfigError:
                 registered = False
             if registered:
