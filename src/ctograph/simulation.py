@@ -17,6 +17,7 @@ for bit.
 from __future__ import annotations
 
 import copy
+import functools
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +26,8 @@ import numpy as np
 
 from ctograph import __version__, metric
 from ctograph import step as step_np
-from ctograph._kernels.state import COMMANDS, STEP, Keys, State, Tracks, new_work
+from ctograph._kernels.fastcall import FastCall, layout
+from ctograph._kernels.state import COMMANDS, STEP, Keys, State, TargetState, Tracks, new_work
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import Controller, ControllerSpec, StateView
@@ -36,8 +38,17 @@ from ctograph.world import World
 
 __all__ = ["BACKENDS", "ControllerOutputError", "Simulation", "Snapshot", "simulate"]
 
-#: Parameter record types whose compiled loop this process has already loaded or compiled.
-_WARM: set = set()
+#: The compiled step loops and the one-step kernel, called through their entry points
+#: once the arguments' layout has been seen (``_kernels.fastcall``).
+_FAST: dict = {}
+
+
+def _fast(dispatcher) -> FastCall:
+    fast = _FAST.get(dispatcher)
+    if fast is None:
+        fast = _FAST[dispatcher] = FastCall(dispatcher)
+    return fast
+
 
 #: ``compiled``: one compiled loop per ``step`` call when the controller has a kernel;
 #: ``numba``: a Python loop over the compiled step kernels; ``numpy``: a Python loop
@@ -154,7 +165,13 @@ class Simulation:
         self._keys = Keys(
             np.uint64(st.branches_key), np.uint64(st.losses_key), np.uint64(st.controller_key)
         )
-        targets = world.targets.copy()
+        # every array the kernels get is built here, with one dtype and layout each, so
+        # that the compiled loop's arguments always have the same layout (see _run_loop)
+        wt = world.targets
+        targets = TargetState(
+            *(np.array(a, dtype=d) for a, d in zip(wt, (np.int64, np.int64, float, float, np.int64),
+                                                   strict=True))
+        )  # fmt: skip
         observers = np.array(world.observers, dtype=np.float64)
         self._state = State(
             observers,
@@ -191,6 +208,8 @@ class Simulation:
             self._engine = "numba"
         self._counter = None
         self._warm = False
+        self._layout = None  # of the arguments that vary: the controller's record and the graph
+        self._graph_layout = None
 
     # ------------------------------------------------------------------ reading
     @property
@@ -260,16 +279,28 @@ class Simulation:
         if self.backend == "numpy":
             return
         if self._engine == "compiled":
-            if type(self._params) not in _WARM:
-                empty = np.zeros(0, dtype=np.int64)
-                self._loop()(
-                    self._params, self._work, self._state, self._graph, self._rules,
-                    self._keys, 0, empty, self._tracks,
-                )  # fmt: skip
-                _WARM.add(type(self._params))
+            self._run_loop(0)
         else:
             self._ensure_counter()
         self._warm = True
+
+    def _layout_of_graph(self) -> tuple:
+        # What varies between simulations in the layout of the kernels' arguments: all else
+        # is built by this class with fixed dtypes and layouts (see __init__).
+        if self._graph_layout is None:
+            self._graph_layout = layout((self._graph,))
+        return self._graph_layout
+
+    def _layout_of_record(self) -> tuple:
+        if self._layout is None:
+            self._layout = (*self._layout_of_graph(), *layout((self._params,)))
+        return self._layout
+
+    def _run_loop(self, n_steps: int) -> None:
+        """``n_steps`` steps of the compiled loop (0: only make sure it is compiled)."""
+        args = (self._params, self._work, self._state, self._graph, self._rules, self._keys,
+                int(n_steps), self._counts, self._tracks)  # fmt: skip
+        _fast(self._loop()).call(self._layout_of_record(), *args)
 
     def _loop(self):
         from ctograph._kernels import loop
@@ -318,10 +349,7 @@ class Simulation:
             k -= 1
         if k:
             if self._engine == "compiled":
-                self._loop()(
-                    self._params, self._work, self._state, self._graph, self._rules, self._keys,
-                    k, self._counts, self._tracks,
-                )  # fmt: skip
+                self._run_loop(k)
             else:
                 self._python_steps(k)
         self._wall += time.perf_counter() - start
@@ -349,9 +377,10 @@ class Simulation:
         else:
             from ctograph._kernels.loop import command_step_nb
 
-            command_step_nb(
-                new, self._state, self._graph, self._rules, self._keys, self._counts, self._tracks
-            )
+            _fast(command_step_nb).call(
+                self._layout_of_graph(), new, self._state, self._graph, self._rules, self._keys,
+                self._counts, self._tracks,
+            )  # fmt: skip
 
     def _record(self, t: int) -> None:
         if self._tracks.record:
@@ -366,9 +395,12 @@ class Simulation:
         if self._compiled:
             out = np.empty((n, 2))
             cls = type(self.controller)
-            fn = cls.twin if self._engine == "numpy" else cls.kernel
-            fn(self._params, self._work, call, self._keys.controller, st, self._graph, self._rules,
-               out)  # fmt: skip
+            args = (self._params, self._work, call, self._keys.controller, st, self._graph,
+                    self._rules, out)  # fmt: skip
+            if self._engine == "numpy":
+                cls.twin(*args)
+            else:
+                _fast(cls.kernel).call(self._layout_of_record(), *args)
             return out
         view = self._view()
         if not self._reset_done:
@@ -385,7 +417,10 @@ class Simulation:
         else:
             from ctograph._kernels.loop import command_nb, physics_nb
 
-            command, physics, extra = command_nb, physics_nb, (self._ensure_counter(),)
+            key = self._layout_of_graph()
+            command = functools.partial(_fast(command_nb).call, key)
+            physics = functools.partial(_fast(physics_nb).call, key)
+            extra = (self._ensure_counter(),)
         for _ in range(k):
             t = int(st.clock[STEP])
             if step_np.is_update_step(t, rules):

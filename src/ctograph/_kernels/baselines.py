@@ -2,7 +2,7 @@
 
 from typing import NamedTuple
 
-from ctograph._kernels import jit
+from ctograph._kernels import inline
 from ctograph._kernels.random import uniform_nb
 
 
@@ -14,7 +14,7 @@ class RandomParams(NamedTuple):
     """``random`` has no parameters."""
 
 
-@jit
+@inline
 def plan_hold_nb(params, work, call, key, state, graph, rules, out):
     """Every observer's destination is its own position."""
     observers = state.observers
@@ -23,7 +23,7 @@ def plan_hold_nb(params, work, call, key, state, graph, rules, out):
         out[k, 1] = observers[k, 1]
 
 
-@jit
+@inline
 def plan_random_nb(params, work, call, key, state, graph, rules, out):
     """Observer k heads to ``(u_2k W, u_2k+1 H)``, u the draws of call c of the controller."""
     for k in range(out.shape[0]):

@@ -74,9 +74,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from ctograph._kernels import JIT_OPTIONS, jit
+from ctograph._kernels import inline, jit
 from ctograph._kernels.prediction import default_limits, empty_predicted, predict_states_nb
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
@@ -179,10 +178,6 @@ class Goals(NamedTuple):
     second: np.ndarray  #: (A,) int64, its second target (-1: a single target)
     cx: np.ndarray  #: (C,) float64, fixed points' x, field units
     cy: np.ndarray  #: (C,) float64, fixed points' y, field units
-
-
-#: Small per-move helpers are inlined into their callers.
-inline = njit(inline="always", **JIT_OPTIONS)
 
 
 @jit
@@ -1026,7 +1021,7 @@ def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rule
         seek_nb(observers, idle, goals, n_blocks, params.horizon, pts, count, r2, grid, out)
 
 
-@jit
+@inline
 def plan_greedy_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``greedy-predictive``; writes the (N, 2) destinations into ``out``.
 

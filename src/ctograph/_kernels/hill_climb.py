@@ -16,7 +16,7 @@ Random draws: coordinate d of observer k in candidate i is perturbed by
 
 from typing import NamedTuple
 
-from ctograph._kernels import jit
+from ctograph._kernels import inline, jit
 from ctograph._kernels.prediction import predict_packed_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.score import select_nb, select_workspace
@@ -95,7 +95,7 @@ def perturb_nb(base, n_candidates, delta, single, key, call, width, height, out)
             out[i, k, 1] = min(max(y, 0.0), height)
 
 
-@jit
+@inline
 def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``hc``/``hch``/``hchp``; writes the (N, 2) destinations into ``out``.
 

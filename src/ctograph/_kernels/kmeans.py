@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ctograph._kernels import jit
+from ctograph._kernels import inline, jit
 
 
 class KMeansParams(NamedTuple):
@@ -93,7 +93,7 @@ def lloyd_nb(points, centres, max_iter, labels, sums, counts):
     return updates
 
 
-@jit
+@inline
 def plan_kmeans_nb(params, work, call, key, state, graph, rules, out):
     """One planning call of ``kmeans``/``kmeans-mason``; writes (N, 2) destinations into ``out``.
 
