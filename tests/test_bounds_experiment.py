@@ -17,16 +17,14 @@ from ctograph.cli import main
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import available
-from ctograph.experiments.bounds import (
-    BOUNDS,
-    compute_bounds,
-    read_bounds,
-    scenario_bounds,
-    world_bound,
-)
-from ctograph.experiments.report import Results, table_rows, to_latex, to_markdown
+from ctograph.experiments.bound_store import BOUNDS, read_bounds
+from ctograph.experiments.bounds import compute_bounds, scenario_bounds, world_bound
+from ctograph.experiments.latex import to_latex
+from ctograph.experiments.lock import LOCK
+from ctograph.experiments.markdown import to_markdown
+from ctograph.experiments.results import Results
 from ctograph.experiments.runner import run_sweep
-from ctograph.experiments.store import LOCK
+from ctograph.experiments.summary import table_rows
 from ctograph.experiments.sweep import parse_sweep
 
 CONTROLLERS = [
@@ -59,7 +57,7 @@ def test_bound_is_never_below_any_controller(scenario, seed):
 
 
 def test_the_bounded_positions_are_the_counted_ones():
-    """count_t is taken on targets[t + 1] (SPEC.md 5), the same for every controller."""
+    """count_t is taken on targets[t + 1] (model §5), the same for every controller."""
     scenario = SCENARIOS[1]
     hold = ctograph.simulate(scenario, "hold", 1, record=True)
     r = ctograph.simulate(scenario, CONTROLLERS[-1], 1, record=True)

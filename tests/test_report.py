@@ -7,16 +7,12 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from ctograph.experiments.report import (
-    Results,
-    paired_rows,
-    read_published,
-    t_quantile,
-    table_rows,
-    to_latex,
-    to_markdown,
-    write_report,
-)
+from ctograph.experiments.latex import to_latex
+from ctograph.experiments.markdown import to_markdown
+from ctograph.experiments.published import read_published
+from ctograph.experiments.report import write_report
+from ctograph.experiments.results import Results
+from ctograph.experiments.summary import paired_rows, table_rows
 from ctograph.experiments.runner import run_sweep
 from ctograph.experiments.store import load
 from ctograph.experiments.sweep import parse_sweep
@@ -143,10 +139,13 @@ def test_published_table1_ships_with_the_package():
     assert base == [0.88, 0.81, 0.74]
 
 
-def test_t_quantile_matches_scipy():
-    df = np.array([1, 2, 3, 4, 7, 19, 50, 200])
-    assert np.allclose(t_quantile(df), stats.t.ppf(0.975, df), rtol=1e-10, atol=0)
-    assert np.isclose(t_quantile(19, 0.95), stats.t.ppf(0.95, 19), rtol=1e-10)
+def test_paired_interval_is_the_student_t_one(fixed):
+    p = fixed.paired(0, 1)
+    d = fixed.rho[0, 1, :] - fixed.rho[0, 0, :]  # SR 10: +0.05, -0.05, +0.05
+    half = stats.t.ppf(0.975, 2) * d.std(ddof=1) / math.sqrt(3)
+    assert math.isclose(p["ci_high"][0] - p["mean"][0], half, rel_tol=1e-12)
+    assert math.isclose(p["mean"][0] - p["ci_low"][0], half, rel_tol=1e-12)
+    assert p["n"][0] == 3 and half > 0.1
 
 
 def test_report_numbers_recomputed_from_the_stored_rows(tmp_path):

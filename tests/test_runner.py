@@ -9,7 +9,12 @@ from pathlib import Path
 import pytest
 
 from ctograph.constraints import ConfigError
-from ctograph.experiments.runner import make_chunks, resolve_jobs, run_sweep
+from ctograph.experiments import execute as ex
+from ctograph.experiments import runner
+from ctograph.experiments.batch import pack
+from ctograph.experiments.execute import ForkPool, WorkerError, execute, local_pool, resolve_jobs
+from ctograph.experiments.lock import StoreLock
+from ctograph.experiments.runner import MAX_CHUNK, run_sweep, world_groups
 from ctograph.experiments.store import load
 from ctograph.experiments.sweep import parse_sweep
 
@@ -71,21 +76,21 @@ def test_dask_local_cluster_is_identical(tmp_path, reference):
 def test_chunks_keep_worlds_together_and_cover_every_task():
     s = sweep(seeds=7)
     for size in (None, 1, 3, 10, 1000):
-        chunks = make_chunks(list(s.tasks), workers=2, chunk_size=size)
-        keys = [item[0] for chunk in chunks for item in chunk]
+        chunks = pack(world_groups(list(s.tasks)), 2, size, MAX_CHUNK)
+        keys = [task.key for chunk in chunks for task in chunk]
         assert sorted(keys) == sorted(t.key for t in s.tasks)
         owner = {}
         for i, chunk in enumerate(chunks):
-            for _, _, _, seed, cell in chunk:
-                assert owner.setdefault((cell, seed), i) == i
-    auto = make_chunks(list(s.tasks), workers=2)
+            for task in chunk:
+                assert owner.setdefault((task.cell, task.seed), i) == i
+            if size is not None and i < len(chunks) - 1:  # a chunk ends once it is full
+                assert size <= len(chunk) < size + len(s.controllers)
+    auto = pack(world_groups(list(s.tasks)), 2, None, MAX_CHUNK)
     assert len(auto) >= 14  # about max(16, 8 x workers) chunks
 
 
 def test_options_are_checked_before_anything_is_written(tmp_path, monkeypatch):
-    from ctograph.experiments import runner
-
-    monkeypatch.setattr(runner, "CONNECT_TIMEOUT", "0.5s")
+    monkeypatch.setattr(ex, "CONNECT_TIMEOUT", "0.5s")
     out = tmp_path / "out"
     cases = [
         ({"jobs": 0}, "jobs=0"),
@@ -123,41 +128,33 @@ def fork_anyway(monkeypatch):
     threads' locks; a real sweep with threads running uses loky instead
     (:func:`test_fork_pool_only_without_other_threads`).
     """
-    from ctograph.experiments import runner
-
-    monkeypatch.setattr(runner.threading, "active_count", lambda: 1)
+    monkeypatch.setattr(ex.threading, "active_count", lambda: 1)
 
 
 @pytest.mark.parametrize("backend", ["local", "loky"])
-def test_local_pools_are_identical_to_jobs_1(tmp_path, reference, backend, monkeypatch):
-    from ctograph.experiments import runner
-
+def test_local_pools_are_identical_to_jobs_1(tmp_path, reference, backend, fork_anyway):
     pools = []
-    for name in ("_Forked", "_loky"):
-        real = getattr(runner, name)
-        monkeypatch.setattr(runner, name, lambda *a, _r=real, _n=name: pools.append(_n) or _r(*a))
-    if backend == "local":
-        monkeypatch.setattr(runner.threading, "active_count", lambda: 1)
-    done = run_sweep(sweep(), tmp_path, jobs=2, backend=backend)
-    assert pools == (["_Forked"] if backend == "local" and runner.local_pool() == "fork"
-                     else ["_loky"])  # fmt: skip
+    real = runner.execute
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "execute", lambda *a, **k: pools.append(real(*a, **k)) or pools[-1])
+        done = run_sweep(sweep(), tmp_path, jobs=2, backend=backend)
+    forked = backend == "local" and local_pool() == "fork"
+    assert len(pools) == 1 and isinstance(pools[0], ForkPool) == forked
     assert done.workers == 2 and done.backend == backend
     assert table(tmp_path).equals(reference)
 
 
 @linux_fork
 def test_fork_pool_only_without_other_threads(monkeypatch):
-    from ctograph.experiments import runner
-
     chunks = [[1], [2]]
-    monkeypatch.setattr(runner.threading, "active_count", lambda: 1)
-    forked = runner._execute_local(chunks, 2, task=_where)
-    assert isinstance(forked, runner._Forked) and len(forked.procs) == 1
+    monkeypatch.setattr(ex.threading, "active_count", lambda: 1)
+    forked = execute(chunks, _where, 2)
+    assert isinstance(forked, ForkPool) and len(forked.processes) == 2
     forked.close()
-    assert not forked.procs
-    monkeypatch.setattr(runner.threading, "active_count", lambda: 2)
-    other = runner._execute_local(chunks, 2, task=_where)
-    assert not isinstance(other, runner._Forked)
+    assert not any(p.is_alive() for p in forked.processes)
+    monkeypatch.setattr(ex.threading, "active_count", lambda: 2)
+    other = execute(chunks, _where, 2)
+    assert not isinstance(other, ForkPool)
     other.close()  # never started: no loky worker either
 
 
@@ -178,42 +175,56 @@ def _children() -> set[int]:
         return set()
 
 
-def _where(chunk):
-    from ctograph.experiments.store import PARENT_ONLY_FDS
+#: The lock file of a store lock this test process holds, and its descriptor.
+LOCK = None
 
-    closed = []
-    for fd in PARENT_ONLY_FDS:
-        try:
-            os.fstat(fd)
-            closed.append(False)
-        except OSError:
-            closed.append(True)
-    return {"pid": os.getpid(), "chunk": chunk, "closed": closed}
+
+def _where(chunk):
+    """Where a chunk ran, and whether the lock's descriptor is open there."""
+    try:
+        lock_open = os.readlink(f"/proc/self/fd/{LOCK[1]}") == str(LOCK[0])
+    except (OSError, TypeError):
+        lock_open = False
+    return {"pid": os.getpid(), "chunk": chunk, "lock_open": lock_open}
 
 
 @linux_fork
-def test_fork_pool_runs_in_this_process_and_forked_workers(tmp_path, fork_anyway):
-    from ctograph.experiments import runner
-    from ctograph.experiments.store import PARENT_ONLY_FDS
-
-    assert runner.local_pool() == "fork"
+def test_fork_pool_runs_in_forked_workers_that_do_not_keep_the_lock(tmp_path, fork_anyway):
+    global LOCK
+    assert local_pool() == "fork"
     before = _children()
-    fd = os.open(tmp_path / "lock", os.O_RDWR | os.O_CREAT)
-    PARENT_ONLY_FDS.add(fd)
-    try:
-        results = runner._execute_local([[i] for i in range(12)], 3, task=_where)
-        assert isinstance(results, runner._Forked)  # not silently loky
-        out = list(results)
-    finally:
-        PARENT_ONLY_FDS.discard(fd)
-        os.close(fd)
+    with StoreLock(tmp_path) as lock:
+        LOCK = (lock.path, lock.fd)
+        try:
+            results = execute([[i] for i in range(12)], _where, 3)
+            assert isinstance(results, ForkPool)  # not silently loky
+            out = list(results)
+            assert _where(None)["lock_open"]  # this process keeps it
+        finally:
+            LOCK = None
     assert sorted(r["chunk"][0] for r in out) == list(range(12))
     pids = {r["pid"] for r in out}
-    assert os.getpid() in pids and len(pids) >= 2
+    assert os.getpid() not in pids and pids <= {p.pid for p in results.processes}
     # the store's lock is not inherited by the workers; and they are all reaped
-    assert all(r["closed"] == [True] for r in out if r["pid"] != os.getpid())
-    assert all(r["closed"] == [False] for r in out if r["pid"] == os.getpid())
-    assert _children() == before and not any(_alive(p) for p in pids - {os.getpid()})
+    assert not any(r["lock_open"] for r in out)
+    assert _children() == before and not any(_alive(p) for p in pids)
+
+
+def _sleep(chunk):
+    time.sleep(chunk[0])
+    return {}
+
+
+@linux_fork
+def test_the_lock_goes_with_this_process_not_with_its_workers(tmp_path, fork_anyway):
+    lock = StoreLock(tmp_path).acquire()
+    busy = execute([[1.5]] * 2, _sleep, 2)  # workers forked while the lock is held
+    try:
+        lock.release()
+        StoreLock(tmp_path).acquire().release()  # free although the workers still run
+        assert all(p.is_alive() for p in busy.processes)
+    finally:
+        busy.close()
 
 
 def _fail_in_worker(chunk):
@@ -228,33 +239,51 @@ def _fail_in_worker(chunk):
 @linux_fork
 @pytest.mark.parametrize(
     ("bad", "error", "match"),
-    [("boom", ValueError, "worker says no"), ("die", None, "exited with status 3")],
+    [("boom", ValueError, "worker says no"), ("die", WorkerError, "exited with status 3")],
 )
 def test_fork_pool_reports_a_failing_or_dying_worker(bad, error, match, fork_anyway):
-    from ctograph.experiments import runner
+    import traceback
 
     before = _children()
-    # the first chunk is this process's (the workers get theirs sent ahead), so the bad one
-    # runs in a worker
     chunks = [["ok"], [bad], *[["ok"]] * 6]
-    with pytest.raises(error or runner.WorkerError, match=match):
-        results = runner._execute_local(chunks, 2, task=_fail_in_worker, pool="fork")
-        assert isinstance(results, runner._Forked)
+    with pytest.raises(error, match=match) as info:
+        results = execute(chunks, _fail_in_worker, 2, pool="fork")
+        assert isinstance(results, ForkPool)
         list(results)
+    if bad == "boom":  # with the worker's traceback
+        text = "".join(traceback.format_exception(info.value))
+        assert 'raise ValueError("worker says no")' in text and "_fail_in_worker" in text
     assert _children() == before
+
+
+def test_a_sweep_stops_at_a_worker_error_and_keeps_what_was_stored(tmp_path, monkeypatch):
+    """A failing run: the error is raised, the parts stored before it stay, none is half-written."""
+    real = runner.run_chunk
+    calls = []
+
+    def failing(tasks):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("run failed")
+        return real(tasks)
+
+    monkeypatch.setattr(runner, "run_chunk", failing)
+    with pytest.raises(RuntimeError, match="run failed"):
+        run_sweep(sweep(), tmp_path, jobs=1, chunk_size=4)
+    assert len(load(tmp_path)) == 8 and not list((tmp_path / "runs").glob(".*.tmp"))
 
 
 KILL_PARENT = """
 import sys, time
 sys.path.insert(0, sys.argv[1])
-from ctograph.experiments.runner import _execute_local
+from ctograph.experiments.execute import execute
 
 def task(chunk):
     time.sleep(120)
     return {}
 
-it = _execute_local([[1], [2], [3], [4]], 3, task=task, pool="fork")
-print(" ".join(str(pid) for pid, _ in it.procs), flush=True)
+it = execute([[1], [2], [3], [4]], task, 3, pool="fork")
+print(" ".join(str(p.pid) for p in it.processes), flush=True)
 next(iter(it))
 """
 
@@ -269,7 +298,7 @@ def test_fork_workers_die_with_the_main_process():
     )
     try:
         pids = [int(x) for x in p.stdout.readline().split()]
-        assert len(pids) == 2 and all(_alive(pid) for pid in pids)
+        assert len(pids) == 3 and all(_alive(pid) for pid in pids)
     finally:
         p.kill()  # SIGKILL: no cleanup code of ours runs
         p.wait(timeout=30)

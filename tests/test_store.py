@@ -9,7 +9,8 @@ import pytest
 import ctograph
 from ctograph.constraints import ConfigError
 from ctograph.experiments.runner import run_sweep
-from ctograph.experiments.store import Store, columns, load, read_sweep
+from ctograph.experiments.schema import run_columns
+from ctograph.experiments.store import Store, load, read_sweep
 from ctograph.experiments.sweep import parse_sweep
 
 
@@ -35,7 +36,7 @@ def test_one_row_per_run_with_every_column(tmp_path):
     done = run_sweep(s, tmp_path, jobs=1, chunk_size=4)
     assert (done.n_runs, done.n_skipped, done.n_done) == (16, 0, 16)
     df = load(tmp_path)
-    assert list(df.columns) == list(columns())
+    assert list(df.columns) == list(run_columns())
     assert len(df) == 16 and df.run_key.is_unique
     assert set(df.run_key) == {t.key for t in s.tasks}
     # Sorted by (cell, controller, seed), whatever order the chunks finished in.
@@ -123,7 +124,7 @@ def test_out_must_be_a_directory(tmp_path):
 
 
 def test_results_of_an_interrupted_store(tmp_path):
-    from ctograph.experiments.report import Results
+    from ctograph.experiments.results import Results
 
     s = small()
     run_sweep(s, tmp_path, jobs=1, chunk_size=4)
@@ -157,7 +158,7 @@ def test_arrow_array_is_pa_array_without_pandas():
     """Parts are built from buffers (``pa.array`` would import pandas): the same arrays."""
     import pyarrow as pa
 
-    from ctograph.experiments.store import arrow_array
+    from ctograph.experiments.parts import arrow_array
 
     cases = [
         (["a", "é", "", "delaunay"], pa.string()),

@@ -1,126 +1,144 @@
 """Command-line commands of the experiment layer: ``sweep``, ``table1``, ``results``, ``bound``.
 
-:func:`register` adds them to the main ``ctograph`` typer app. Bad input
-raises :class:`~ctograph.constraints.ConfigError` (one line; the main CLI
-prints it and exits with status 2) before anything is written.
+:func:`register` adds them to the main ``ctograph`` typer app. Their options
+are data (:class:`~ctograph.cli.options.Opt`): those the three commands that
+compute share are stated once, in :data:`SHARED`. Bad input raises
+:class:`~ctograph.constraints.ConfigError` (one line; the main CLI prints it
+and exits with status 2) before anything is written.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import sys
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
+from ctograph.cli.notice import compile_notice
+from ctograph.cli.options import (
+    CONFIG_OPTION,
+    SCENARIO_OPTIONS,
+    Opt,
+    options_command,
+    scenario_overrides,
+)
 from ctograph.constraints import ConfigError
 
-__all__ = ["register"]
+__all__ = ["SHARED", "register"]
 
-FORMATS = ("text", "markdown", "latex", "csv")
 QUICK_SEEDS = 5
 QUICK_STEPS = 500
 
-_Out = Annotated[
-    Path | None, typer.Option("--out", "-o", help="Store and report directory.", show_default=False)
-]
-_Jobs = Annotated[
-    int, typer.Option("--jobs", "-j", help="Local worker processes; -1 = all cores, 1 = no pool.")
-]
-_Backend = Annotated[
-    str,
-    typer.Option(
-        "--backend",
-        help="Where runs execute: local (this process and forked workers; loky off Linux), "
-        "loky (fresh worker processes) or dask.",
-    ),
-]
-_Scheduler = Annotated[
-    str | None,
-    typer.Option(
-        "--scheduler", help="Dask scheduler address (tcp://host:8786), with --backend dask."
-    ),
-]
-_Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no summary.")]
-_Fresh = Annotated[bool, typer.Option("--fresh", help="Delete the stored runs and start over.")]
-_Chunk = Annotated[
-    int | None,
-    typer.Option("--chunk-size", help="Runs per task and per stored part (default: auto)."),
-]
-_Figures = Annotated[bool, typer.Option("--figures/--no-figures", help="Write the PNG figures.")]
-_WithBound = Annotated[
-    bool,
-    typer.Option(
-        "--bound", help="Also compute rho*, the ceiling no controller can exceed, of every world."
-    ),
-]
+#: Options shared by ``sweep``, ``table1`` and ``bound``, by name.
+SHARED = {
+    o.name: o
+    for o in (
+        Opt("out", Path | None, None, ("--out", "-o"), "Store and report directory."),
+        Opt("jobs", int, -1, ("--jobs", "-j"),
+            "Local worker processes; -1 = all cores, 1 = no pool."),
+        Opt("backend", str, "local", ("--backend",),
+            "Where runs execute: local (worker processes forked from this one; loky off "
+            "Linux), loky (fresh worker processes) or dask."),
+        Opt("scheduler", str | None, None, ("--scheduler",),
+            "Dask scheduler address (tcp://host:8786), with --backend dask."),
+        Opt("fresh", bool, False, ("--fresh",), "Delete the stored runs and start over."),
+        Opt("quiet", bool, False, ("--quiet", "-q"), "No progress bar, no summary."),
+        Opt("chunk_size", int | None, None, ("--chunk-size",),
+            "Runs per task and per stored part (default: auto)."),
+        Opt("figures", bool, True, ("--figures/--no-figures",), "Write the PNG figures."),
+        Opt("as_json", bool, False, ("--json",), "Print the result as JSON."),
+        Opt("with_bound", bool, False, ("--bound",),
+            "Also compute rho*, the ceiling no controller can exceed, of every world (model §9)."),
+    )
+}  # fmt: skip
+
+
+def _shared(*names: str) -> tuple[Opt, ...]:
+    return tuple(SHARED[n] for n in names)
+
+
+#: The options of a command that runs a sweep (``sweep``, ``table1``).
+RUN_OPTIONS = _shared(
+    "out", "jobs", "backend", "scheduler", "fresh", "quiet", "chunk_size", "figures", "with_bound"
+)
+SWEEP_OPTIONS = (Opt("spec", Path, ..., (), "Sweep file (TOML)."), *RUN_OPTIONS)
+TABLE1_OPTIONS = (
+    Opt("seeds", int | None, None, ("--seeds",), "Seeds per cell (0..N-1) [default: 20]."),
+    Opt("quick", bool, False, ("--quick",),
+        f"A first look: {QUICK_SEEDS} seeds and {QUICK_STEPS} steps per run."),
+    *RUN_OPTIONS,
+    Opt("show_spec", bool, False, ("--show-spec",), "Print the sweep file and exit."),
+)  # fmt: skip
+RESULTS_OPTIONS = (
+    Opt("directory", Path, ..., (), "A sweep's store directory."),
+    Opt("fmt", str, "text", ("--format", "-f"), "text, markdown, latex or csv."),
+)
+#: ``bound`` without DIR takes a world: these options, which DIR excludes.
+WORLD_OPTIONS = (
+    dataclasses.replace(CONFIG_OPTION, help="Scenario TOML file (without DIR)."),
+    Opt("seed", int | None, None, ("--seed",), "One seed (without DIR) [default: 0]."),
+    Opt("seeds", int | None, None, ("--seeds",), "Seeds 0..N-1 (without DIR), instead of --seed."),
+    *SCENARIO_OPTIONS,
+)
+BOUND_OPTIONS = (
+    Opt("directory", Path | None, None, (),
+        "A sweep's store directory: bound all its worlds and rewrite its report."),
+    *WORLD_OPTIONS,
+    dataclasses.replace(SHARED["jobs"], type=int | None, default=None,
+                        help="Local worker processes; -1 = all cores [default: -1 with DIR, "
+                        "else 1]."),
+    dataclasses.replace(SHARED["fresh"], help="With DIR: delete the stored bounds first."),
+    *_shared("quiet", "figures", "as_json"),
+)  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
     """Add the commands ``sweep``, ``table1``, ``results`` and ``bound`` to ``app``."""
-    app.command("sweep")(sweep)
-    app.command("table1")(table1)
-    app.command("results")(results)
-    app.command("bound")(bound)
+    options_command(app, SWEEP_OPTIONS)(sweep)
+    options_command(app, TABLE1_OPTIONS)(table1)
+    options_command(app, RESULTS_OPTIONS)(results)
+    options_command(app, BOUND_OPTIONS)(bound)
 
 
-def _stored_bounds(out, sweep_obj):
-    """The bound rows stored in ``out`` for ``sweep_obj``, or None if there are none."""
-    from ctograph.experiments.bounds import BOUNDS, read_bounds
-
-    if not (Path(out) / BOUNDS).is_dir():
-        return None
-    return read_bounds(out, sweep_obj)
+def _compiling(label: str, quiet: bool):
+    """The context the kernels are loaded in: a notice while numba compiles them."""
+    return lambda: compile_notice(label, quiet=quiet)
 
 
-def _execute(
-    sweep_obj, out, jobs, backend, scheduler, fresh, quiet, chunk_size, figures, with_bound=False
-):
-    from ctograph.experiments.bounds import compute_bounds, remove_bounds
-    from ctograph.experiments.report import Results, write_report
-    from ctograph.experiments.runner import resolve_jobs, run_sweep
-    from ctograph.experiments.store import Store
+def _run_and_report(sweep_obj, o) -> None:
+    """Run the missing runs of ``sweep_obj`` into ``o.out`` (and its bounds); write the report."""
+    from ctograph.experiments.bounds import compute_bounds
+    from ctograph.experiments.execute import resolve_jobs
+    from ctograph.experiments.report import write_report
+    from ctograph.experiments.results import Results
+    from ctograph.experiments.runner import run_sweep
+    from ctograph.experiments.terminal import print_report
 
-    if with_bound:
-        resolve_jobs(jobs)  # the bounds run locally, whatever the backend of the runs
+    if o.with_bound:
+        resolve_jobs(o.jobs)  # the bounds run locally, whatever the backend of the runs
+    names = ", ".join(dict.fromkeys(c.algorithm for c in sweep_obj.controllers))
     done = run_sweep(
-        sweep_obj,
-        out,
-        jobs=jobs,
-        backend=backend,
-        scheduler=scheduler,
-        fresh=fresh,
-        quiet=quiet,
-        chunk_size=chunk_size,
-    )
-    if fresh:
-        remove_bounds(out)  # start over: the bounds too
-    bound_run = compute_bounds(out, jobs=jobs, quiet=quiet) if with_bound else None
-    results = Results.from_table(
-        sweep_obj, Store(Path(out), sweep_obj).read(), bounds=_stored_bounds(out, sweep_obj)
-    )
-    write_report(results, out, figures=figures)
-    if not quiet:
-        _print_text(results, brief=True)
+        sweep_obj, o.out, jobs=o.jobs, backend=o.backend, scheduler=o.scheduler, fresh=o.fresh,
+        quiet=o.quiet, chunk_size=o.chunk_size, compiling=_compiling(names, o.quiet),
+    )  # fmt: skip
+    bound_run = None
+    if o.with_bound:
+        bound_run = compute_bounds(o.out, jobs=o.jobs, quiet=o.quiet,
+                                   compiling=_compiling("rho*", o.quiet))  # fmt: skip
+    res = Results.from_store(o.out, sweep_obj)
+    write_report(res, o.out, figures=o.figures)
+    if not o.quiet:
+        print_report(res, brief=True)
         print(done.describe(), file=sys.stderr)
         if bound_run is not None:
             print(bound_run.describe(), file=sys.stderr)
-        print(f"report: {Path(out) / 'report.md'} (.tex, .csv, paired.csv"
-              f"{', figures/' if figures else ''})", file=sys.stderr)  # fmt: skip
+        print(f"report: {Path(o.out) / 'report.md'} (.tex, .csv, paired.csv"
+              f"{', figures/' if o.figures else ''})", file=sys.stderr)  # fmt: skip
 
 
-def sweep(
-    spec: Annotated[Path, typer.Argument(help="Sweep file (TOML).", show_default=False)],
-    out: _Out = None,
-    jobs: _Jobs = -1,
-    backend: _Backend = "local",
-    scheduler: _Scheduler = None,
-    fresh: _Fresh = False,
-    quiet: _Quiet = False,
-    chunk_size: _Chunk = None,
-    figures: _Figures = True,
-    with_bound: _WithBound = False,
-) -> None:
+def sweep(o) -> None:
     """Run a sweep file: every cell x controller x seed, resumable; then its report.
 
     Runs already in the store are skipped, so the same command after an
@@ -130,268 +148,62 @@ def sweep(
     """
     from ctograph.experiments.sweep import load_sweep
 
-    sweep_obj = load_sweep(spec)
-    out = Path("results") / sweep_obj.name if out is None else out
-    _execute(
-        sweep_obj, out, jobs, backend, scheduler, fresh, quiet, chunk_size, figures, with_bound
-    )
+    sweep_obj = load_sweep(o.spec)
+    if o.out is None:
+        o.out = Path("results") / sweep_obj.name
+    _run_and_report(sweep_obj, o)
 
 
-def table1(
-    seeds: Annotated[
-        int | None, typer.Option("--seeds", help="Seeds per cell (0..N-1) [default: 20].")
-    ] = None,
-    quick: Annotated[
-        bool,
-        typer.Option(
-            "--quick", help=f"A first look: {QUICK_SEEDS} seeds and {QUICK_STEPS} steps per run."
-        ),
-    ] = False,
-    out: _Out = None,
-    jobs: _Jobs = -1,
-    backend: _Backend = "local",
-    scheduler: _Scheduler = None,
-    fresh: _Fresh = False,
-    quiet: _Quiet = False,
-    chunk_size: _Chunk = None,
-    figures: _Figures = True,
-    show_spec: Annotated[
-        bool, typer.Option("--show-spec", help="Print the sweep file and exit.")
-    ] = False,
-    with_bound: _WithBound = False,
-) -> None:
-    """The paper's Table 1 (SPEC.md 8): 13 cells x 4 controllers x 20 seeds = 1,040 runs.
+def table1(o) -> None:
+    """The paper's Table 1 (model §8): 13 cells x 4 controllers x 20 seeds = 1,040 runs.
 
     Writes the store and the report (Markdown, LaTeX, CSV, figures) to --out
     (default results/table1, or results/table1-quick with --quick).
     """
-    from ctograph.experiments.sweep import shipped_text, table1_sweep
+    from ctograph.experiments.shipped import shipped_text
+    from ctograph.experiments.sweep import table1_sweep
 
-    if seeds is not None and (isinstance(seeds, bool) or seeds < 1):
-        raise ConfigError(f"seeds={seeds!r}: must be an integer >= 1")
+    if o.seeds is not None and o.seeds < 1:
+        raise ConfigError(f"seeds={o.seeds!r}: must be an integer >= 1")
     sweep_obj = table1_sweep()
     changes = {}
-    if quick:
+    if o.quick:
         changes = {"seeds": tuple(range(QUICK_SEEDS)), "n_steps": QUICK_STEPS}
-    if seeds is not None:
+    if o.seeds is not None:
         start = sweep_obj.seeds[0]
-        changes["seeds"] = tuple(range(start, start + seeds))
+        changes["seeds"] = tuple(range(start, start + o.seeds))
     if changes:
         sweep_obj = sweep_obj.with_changes(**changes)
-    if show_spec:
-        text = shipped_text("table1.toml") if not changes else sweep_obj.to_toml()
-        sys.stdout.write(text)
+    if o.show_spec:
+        sys.stdout.write(shipped_text("table1.toml") if not changes else sweep_obj.to_toml())
         return
-    if out is None:
-        out = Path("results") / ("table1-quick" if quick else "table1")
-    _execute(
-        sweep_obj, out, jobs, backend, scheduler, fresh, quiet, chunk_size, figures, with_bound
-    )
+    if o.out is None:
+        o.out = Path("results") / ("table1-quick" if o.quick else "table1")
+    _run_and_report(sweep_obj, o)
 
 
-def results(
-    directory: Annotated[
-        Path, typer.Argument(help="A sweep's store directory.", show_default=False)
-    ],
-    fmt: Annotated[
-        str, typer.Option("--format", "-f", help="text, markdown, latex or csv.")
-    ] = "text",
-) -> None:
+def results(o) -> None:
     """Print the summary table of a stored sweep (complete or not).
 
     The rows themselves read directly: pandas.read_parquet("DIR/runs"), or in
     DuckDB SELECT * FROM 'DIR/runs/*.parquet'.
     """
-    from ctograph.experiments.report import Results, _csv_text, table_rows, to_latex, to_markdown
+    from ctograph.experiments.report import FORMATS, show
+    from ctograph.experiments.results import Results
 
-    if fmt not in FORMATS:
-        raise ConfigError(f"format={fmt!r}: must be one of {', '.join(FORMATS)}")
-    res = Results.from_store(directory)
-    if fmt == "markdown":
-        sys.stdout.write(to_markdown(res))
-    elif fmt == "latex":
-        sys.stdout.write(to_latex(res))
-    elif fmt == "csv":
-        sys.stdout.write(_csv_text(table_rows(res)))
-    else:
-        _print_text(res, brief=False)
-
-
-def _print_text(res, brief: bool) -> None:
-    """The tables on the terminal (rich): ours, and with ``brief=False`` the paper and diff."""
-    from rich.console import Console
-    from rich.table import Table
-
-    from ctograph.experiments.report import (
-        MARK_ORDER,
-        MARK_REVERSED,
-        MARK_UNRESOLVED,
-        _bound_row_labels,
-        _by_cell,
-        _mean_sd,
-        _num,
-        _paired_cell,
-        _row_values,
-        _seeds_line,
-        _value,
-        paired_rows,
-        section_title,
-        table_rows,
-    )
-
-    sweep = res.sweep
-    console = Console()
-    cells = _by_cell(table_rows(res), ("section", "value", "controller"))
-    has_paper = sweep.compare is not None and not brief
-    bounds = res.has_bounds
-    console.print(
-        f"[bold]{sweep.name}[/]: rho mean ± sd over {_seeds_line(sweep.seeds)}; "
-        f"{res.n_stored} of {sweep.n_runs} runs stored"
-    )
-    for sec in res.sections():
-        table = Table(title=section_title(sec.parameter), title_justify="left")
-        table.add_column("controller")
-        if has_paper:
-            table.add_column("")
-        for v in sec.values:
-            table.add_column(_value(v), justify="right")
-        for ctrl in sweep.controllers:
-            rows = {"ours": [], "paper": [], "diff": []}
-            for v in sec.values:
-                r = cells[(sec.parameter, v, ctrl.label)]
-                mark = MARK_ORDER if r["above_previous"] is False else ""
-                rows["ours"].append(_mean_sd(r["mean"], r["sd"]) + mark)
-                rows["paper"].append(_mean_sd(r["paper_mean"], r["paper_sd"], 2))
-                rows["diff"].append(_num(r["diff"], signed=True))
-            share = _row_values(cells, sec, ctrl.label, _mean_sd, "share_") if bounds else []
-            if has_paper:
-                table.add_row(ctrl.label, "ours", *rows["ours"])
-                table.add_row("", "paper", *rows["paper"], style="dim")
-                table.add_row("", "diff", *rows["diff"], end_section=not bounds)
-                if bounds:
-                    table.add_row("", "share", *share, end_section=True)
-            else:
-                table.add_row(ctrl.label, *rows["ours"])
-                if bounds:
-                    table.add_row("  share", *share, style="dim")
-        for label, name, what in _bound_row_labels(res):
-            vals = _row_values(cells, sec, label, _mean_sd)
-            first = [name, what] if has_paper else [label]
-            table.add_row(*first, *vals, style="bold" if name else "")
-        console.print(table)
-    if len(sweep.controllers) > 1:
-        console.print(
-            f"{MARK_ORDER} not above the controller before it "
-            f"({' → '.join(c.label for c in sweep.controllers)})"
-        )
-    if bounds:
-        n_worlds = len(sweep.cells) * len(sweep.seeds)
-        console.print(
-            f"rho*: exact ceiling (teleporting observers); rho*-start: start-aware; "
-            f"{res.n_bounds} of {n_worlds} worlds. share: mean over seeds of rho / rho*-start."
-        )
-    if brief or len(sweep.controllers) < 2:
-        return
-    pairs = _by_cell(paired_rows(res), ("section", "value", "lower"))
-    ctrls = sweep.controllers
-    for sec in res.sections():
-        table = Table(
-            title=f"Paired differences, {section_title(sec.parameter)}", title_justify="left"
-        )
-        table.add_column("pair")
-        for v in sec.values:
-            table.add_column(_value(v), justify="right")
-        for k in range(1, len(ctrls)):
-            cells_ = [_paired_cell(pairs[(sec.parameter, v, ctrls[k - 1].label)])
-                      for v in sec.values]  # fmt: skip
-            table.add_row(f"{ctrls[k - 1].label} → {ctrls[k].label}", *cells_)
-        console.print(table)
-    console.print(
-        f"mean over seeds of rho(upper) − rho(lower) [95 % t interval]; "
-        f"{MARK_REVERSED} reversed (interval below 0), {MARK_UNRESOLVED} unresolved (contains 0)"
-    )
+    if o.fmt not in FORMATS:
+        raise ConfigError(f"format={o.fmt!r}: must be one of {', '.join(FORMATS)}")
+    show(Results.from_store(o.directory), o.fmt)
 
 
 # -------------------------------------------------------------------- bound
-_BOUND_OPTIONS = {
-    # bound() parameter -> Scenario field
-    "observers": "n_observers",
-    "targets": "n_targets",
-    "vertices": "n_vertices",
-    "steps": "n_steps",
-    "sensor_range": "sensor_range",
-    "target_speed": "target_speed",
-    "observer_speed": "observer_speed",
-    "update_rate": "update_rate",
-    "width": "width",
-    "height": "height",
-    "u_turns": "u_turns",
-    "graph": "graph",
-}
-
-
-def bound(
-    directory: Annotated[
-        Path | None,
-        typer.Argument(
-            help="A sweep's store directory: bound all its worlds and rewrite its report.",
-            show_default=False,
-        ),
-    ] = None,
-    config: Annotated[
-        Path | None, typer.Option(help="Scenario TOML file (without DIR).", show_default=False)
-    ] = None,
-    seed: Annotated[
-        int | None, typer.Option(help="One seed (without DIR) [default: 0].", show_default=False)
-    ] = None,
-    seeds: Annotated[
-        int | None,
-        typer.Option(help="Seeds 0..N-1 (without DIR), instead of --seed.", show_default=False),
-    ] = None,
-    observers: Annotated[int | None, typer.Option(help="N, number of observers.")] = None,
-    targets: Annotated[int | None, typer.Option(help="M, number of targets.")] = None,
-    vertices: Annotated[int | None, typer.Option(help="Vertices of the road graph.")] = None,
-    steps: Annotated[int | None, typer.Option(help="T, number of steps.")] = None,
-    sensor_range: Annotated[
-        float | None, typer.Option("--sensor-range", "--sr", help="SR, field units.")
-    ] = None,
-    target_speed: Annotated[
-        float | None, typer.Option("--target-speed", "--rv", help="RV, field units per step.")
-    ] = None,
-    observer_speed: Annotated[
-        float | None, typer.Option(help="Observer maximum speed, field units per step.")
-    ] = None,
-    update_rate: Annotated[
-        float | None,
-        typer.Option("--update-rate", "--ur", help="UR (accepted; rho* does not depend on it)."),
-    ] = None,
-    width: Annotated[float | None, typer.Option(help="W, field width.")] = None,
-    height: Annotated[float | None, typer.Option(help="H, field height.")] = None,
-    u_turns: Annotated[
-        bool | None, typer.Option("--u-turns/--no-u-turns", help="Whether targets may turn back.")
-    ] = None,
-    graph: Annotated[str | None, typer.Option(help="'delaunay' or a GraphML file.")] = None,
-    jobs: Annotated[
-        int | None,
-        typer.Option(
-            "--jobs",
-            "-j",
-            help="Local worker processes; -1 = all cores [default: -1 with DIR, else 1].",
-            show_default=False,
-        ),
-    ] = None,
-    fresh: Annotated[
-        bool, typer.Option("--fresh", help="With DIR: delete the stored bounds first.")
-    ] = False,
-    quiet: _Quiet = False,
-    figures: _Figures = True,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
-) -> None:
+def bound(o) -> None:
     """rho*: per step, the most targets N disks of radius SR can cover, averaged over the run.
 
     An exact ceiling no controller can exceed on the same world (same scenario
-    and seed): observers able to teleport. rho*-start is the tighter,
-    start-aware bound (observers leave their start at their maximum speed).
+    and seed): observers able to teleport (model §9). rho*-start is the
+    tighter, start-aware bound (observers leave their start at their maximum
+    speed).
 
     With DIR (a sweep's store): computes and stores the bounds of every cell
     and seed of the sweep (DIR/bounds, resumable) and rewrites the report,
@@ -400,33 +212,33 @@ def bound(
     configuration (defaults < --config < options) on --seed or --seeds,
     printing rho* and rho*-start per seed and their mean and sd.
     """
-    options = dict(locals())
-    overrides = {field: options[name] for name, field in _BOUND_OPTIONS.items()}
-    if directory is not None:
-        given = [f"--{n.replace('_', '-')}" for n in ("config", "seed", "seeds", *_BOUND_OPTIONS)
-                 if options[n] is not None]  # fmt: skip
+    if o.directory is not None:
+        given = [opt.decls[0].split("/")[0] for opt in WORLD_OPTIONS
+                 if getattr(o, opt.name) is not None]  # fmt: skip
         if given:
             raise ConfigError(
                 f"{given[0]}: not with DIR (the sweep stored in DIR fixes its worlds and seeds)"
             )
-        _bound_store(directory, -1 if jobs is None else jobs, fresh, quiet, figures, as_json)
+        _bound_store(o, -1 if o.jobs is None else o.jobs)
         return
-    if fresh:
+    if o.fresh:
         raise ConfigError("--fresh: only with DIR (nothing is stored without it)")
     # One world takes tens of milliseconds: worker processes pay off only for many seeds.
-    _bound_scenario(config, overrides, seed, seeds, 1 if jobs is None else jobs, as_json)
+    _bound_scenario(o, 1 if o.jobs is None else o.jobs)
 
 
-def _bound_store(directory: Path, jobs: int, fresh: bool, quiet: bool, figures: bool, as_json):
-    import json
-
+def _bound_store(o, jobs: int) -> None:
     from ctograph.experiments.bounds import compute_bounds
-    from ctograph.experiments.report import Results, write_report
+    from ctograph.experiments.report import write_report
+    from ctograph.experiments.results import Results
+    from ctograph.experiments.terminal import print_report
 
-    done = compute_bounds(directory, jobs=jobs, quiet=quiet or as_json, fresh=fresh)
-    res = Results.from_store(directory)
-    write_report(res, directory, figures=figures)
-    if as_json:
+    quiet = o.quiet or o.as_json
+    done = compute_bounds(o.directory, jobs=jobs, quiet=quiet, fresh=o.fresh,
+                          compiling=_compiling("rho*", quiet))  # fmt: skip
+    res = Results.from_store(o.directory)
+    write_report(res, o.directory, figures=o.figures)
+    if o.as_json:
         _, star, star_sd = res.bound_stats()
         n, start, start_sd = res.bound_stats(start=True)
         cells = [
@@ -443,7 +255,7 @@ def _bound_store(directory: Path, jobs: int, fresh: bool, quiet: bool, figures: 
         ]
         out = {
             "sweep": res.sweep.name,
-            "root": str(directory),
+            "root": str(o.directory),
             "n_worlds": done.n_worlds,
             "n_computed": done.n_done,
             "wall_seconds": done.wall_seconds,
@@ -451,10 +263,10 @@ def _bound_store(directory: Path, jobs: int, fresh: bool, quiet: bool, figures: 
         }
         sys.stdout.write(json.dumps(out) + "\n")
         return
-    if not quiet:
-        _print_text(res, brief=True)
+    if not o.quiet:
+        print_report(res, brief=True)
         print(done.describe(), file=sys.stderr)
-        print(f"report: {Path(directory) / 'report.md'}", file=sys.stderr)
+        print(f"report: {Path(o.directory) / 'report.md'}", file=sys.stderr)
 
 
 def _finite(x) -> float | None:
@@ -462,24 +274,22 @@ def _finite(x) -> float | None:
     return x if x == x and abs(x) != float("inf") else None
 
 
-def _bound_scenario(config, overrides, seed, seeds, jobs, as_json) -> None:
-    import json
-
+def _bound_scenario(o, jobs: int) -> None:
     import numpy as np
 
     from ctograph.experiments.bounds import scenario_bounds
-    from ctograph.experiments.runner import resolve_jobs
+    from ctograph.experiments.execute import resolve_jobs
     from ctograph.runconfig import build_run
 
     resolve_jobs(jobs)
-    if seed is not None and seeds is not None:
+    if o.seed is not None and o.seeds is not None:
         raise ConfigError("--seed and --seeds: give one of them")
-    if seeds is not None and seeds < 1:
-        raise ConfigError(f"seeds={seeds}: must be an integer >= 1")
-    if seed is not None and seed < 0:
-        raise ConfigError(f"seed={seed}: must be an integer >= 0")
-    scenario, _ = build_run(config, overrides)
-    seed_list = list(range(seeds)) if seeds is not None else [0 if seed is None else seed]
+    if o.seeds is not None and o.seeds < 1:
+        raise ConfigError(f"seeds={o.seeds}: must be an integer >= 1")
+    if o.seed is not None and o.seed < 0:
+        raise ConfigError(f"seed={o.seed}: must be an integer >= 0")
+    scenario, _ = build_run(o.config, scenario_overrides(o))
+    seed_list = list(range(o.seeds)) if o.seeds is not None else [0 if o.seed is None else o.seed]
     rows = scenario_bounds(scenario, seed_list, jobs=jobs)
     star = np.array([r["rho_star"] for r in rows])
     start = np.array([r["rho_star_start"] for r in rows])
@@ -487,7 +297,7 @@ def _bound_scenario(config, overrides, seed, seeds, jobs, as_json) -> None:
     def sd(x):
         return float(x.std(ddof=1)) if len(x) > 1 else None
 
-    if as_json:
+    if o.as_json:
         out = {
             "scenario": scenario.to_dict(),
             "seeds": seed_list,

@@ -15,13 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ctograph.experiments.report import (
-    Results,
-    _published_lookup,
-    _value,
-    paired_rows,
-    section_title,
-)
+from ctograph.experiments.published import published_lookup
+from ctograph.experiments.results import Results
+from ctograph.experiments.summary import paired_rows
+from ctograph.experiments.tables import section_title, value_text
 
 __all__ = ["plot_all", "plot_paired", "plot_section"]
 
@@ -41,7 +38,7 @@ def _positions(values) -> tuple[np.ndarray, list[str] | None]:
     """x positions of section values: the numbers, or 0..n-1 with labels if not numeric."""
     if all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
         return np.array(values, dtype=float), None
-    return np.arange(len(values), dtype=float), [_value(v) for v in values]
+    return np.arange(len(values), dtype=float), [value_text(v) for v in values]
 
 
 def _x_axis(ax, x: np.ndarray, values, labels) -> None:
@@ -53,7 +50,7 @@ def _x_axis(ax, x: np.ndarray, values, labels) -> None:
         ax.set_xscale("log")
         ax.minorticks_off()
     order = np.argsort(x, kind="stable")
-    ax.set_xticks(x[order], [_value(values[i]) for i in order])
+    ax.set_xticks(x[order], [value_text(values[i]) for i in order])
 
 
 def plot_section(results: Results, section, path) -> Path:
@@ -61,7 +58,7 @@ def plot_section(results: Results, section, path) -> Path:
     plt = _pyplot()
     sweep = results.sweep
     n, mean, sd = results.stats()
-    lookup = _published_lookup(sweep)
+    lookup = published_lookup(sweep.compare)
     x, labels = _positions(section.values)
     order = np.argsort(x, kind="stable")
     cells = np.array(section.cells)

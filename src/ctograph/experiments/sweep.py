@@ -8,7 +8,7 @@ controllers and the seeds::
     compare = "table1"              # optional: the paper's Table 1, or a CSV path
     seeds = { start = 0, count = 20 }   # or a list: seeds = [0, 1, 2]
 
-    [base]                          # Scenario fields; SPEC.md defaults for the rest
+    [base]                          # Scenario fields; model defaults (§1-§5) for the rest
     n_steps = 1500
     update_rate = 0.25
 
@@ -49,6 +49,8 @@ from typing import Any
 from ctograph.config import ALIASES, Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import ControllerSpec
+from ctograph.experiments.published import BUILTIN_COMPARE, read_published
+from ctograph.experiments.shipped import shipped_text
 
 __all__ = [
     "Cell",
@@ -61,14 +63,10 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "run_key",
-    "shipped_text",
     "table1_sweep",
 ]
 
 MODES = ("one-at-a-time", "grid")
-
-#: Built-in comparison tables (``compare = "table1"``), files in ``ctograph/data``.
-BUILTIN_COMPARE = {"table1": "paper_table1.csv"}
 
 _TOP_KEYS = ("name", "description", "mode", "compare", "seeds", "base", "vary", "controllers")
 _CONTROLLER_KEYS = ("name", "label", "params")
@@ -95,13 +93,9 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     return _digest(f"{text}#seed={int(seed)}")
 
 
-def _world_dict(scenario: Scenario) -> dict[str, Any]:
-    return scenario.to_dict()
-
-
 def cell_key(scenario: Scenario) -> str:
     """Identifier of a configuration without its controller (12 hex digits)."""
-    return _digest(json.dumps(_world_dict(scenario), sort_keys=True, separators=(",", ":")), 12)
+    return _digest(json.dumps(scenario.to_dict(), sort_keys=True, separators=(",", ":")), 12)
 
 
 # -------------------------------------------------------------------- model
@@ -260,7 +254,7 @@ class Sweep:
         if self.compare is not None:
             d["compare"] = self.compare
         d["seeds"] = _seeds_to_data(self.seeds)
-        d["base"] = _world_dict(self.base)
+        d["base"] = self.base.to_dict()
         d["vary"] = {name: list(values) for name, values in self.vary}
         d["controllers"] = [c.to_dict() for c in self.controllers]
         return d
@@ -310,16 +304,9 @@ def load_sweep(path) -> Sweep:
 
 
 def table1_sweep() -> Sweep:
-    """The paper's Table 1 experiment (SPEC.md section 8), as shipped in the package."""
+    """The paper's Table 1 experiment (docs/model.md §8), as shipped in the package."""
     data = tomllib.loads(shipped_text("table1.toml"))
     return parse_sweep(data, source="sweep file 'ctograph/data/table1.toml'")
-
-
-def shipped_text(name: str) -> str:
-    """Text of a data file shipped in ``ctograph/data``."""
-    from importlib.resources import files
-
-    return files("ctograph").joinpath("data", name).read_text()
 
 
 def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None = None) -> Sweep:
@@ -392,8 +379,6 @@ def _parse_compare(value, root, fail):
         path = Path(root) / path
     if not path.is_file():
         fail(f"compare={value!r}: no such file (must be 'table1' or the path of a CSV file)")
-    from ctograph.experiments.report import read_published
-
     read_published(path)  # validates the columns, raises ConfigError
     return str(path.resolve())
 

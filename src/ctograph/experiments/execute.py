@@ -1,0 +1,281 @@
+"""Where chunks of work run: this process, local worker processes, or a Dask cluster.
+
+:func:`execute` runs a task (a picklable function of one chunk) on every
+chunk and yields the results as they come, in any order. The task runs
+
+- in this process with one worker;
+- with ``pool="fork"`` (the default on Linux), in ``workers`` processes of a
+  :class:`concurrent.futures.ProcessPoolExecutor` forked from this one, so
+  that they share the compiled kernels this process has loaded (load them
+  first) instead of each loading a copy;
+- with ``pool="loky"`` (the default elsewhere), in ``workers`` fresh loky
+  processes (joblib), each importing ctograph and loading the kernels itself;
+- with a Dask ``client``, on the cluster's workers (joblib's Dask backend).
+
+Every local worker runs one thread, ignores Ctrl-C (this process stops it)
+and dies with this process, SIGKILL included. A task's exception is raised
+here with the worker's traceback; a worker that dies raises
+:class:`WorkerError`. Close the iterator (``contextlib.closing``) to stop the
+workers early.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
+
+from ctograph.constraints import ConfigError
+
+__all__ = [
+    "BACKENDS",
+    "WorkerError",
+    "connect",
+    "execute",
+    "limit_threads",
+    "load_here",
+    "local_pool",
+    "resolve_jobs",
+]
+
+BACKENDS = ("local", "loky", "dask")
+#: How long to try reaching a Dask scheduler.
+CONNECT_TIMEOUT = "10s"
+_THREAD_VARS = (
+    "NUMBA_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+
+
+class WorkerError(RuntimeError):
+    """A local worker process died (killed, out of memory, crashed) before sending back."""
+
+
+def limit_threads() -> None:
+    """One thread per process for the numerical libraries (unless the environment says else)."""
+    for var in _THREAD_VARS:
+        os.environ.setdefault(var, "1")
+
+
+def resolve_jobs(jobs: int) -> int:
+    """Number of local worker processes: ``jobs`` >= 1, or -1 for all cores (-2 all but one...)."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs == 0:
+        raise ConfigError(f"jobs={jobs!r}: must be an integer >= 1, or -1 for all cores")
+    if jobs > 0:
+        return jobs
+    n = _cpu_count() + 1 + jobs
+    if n < 1:
+        raise ConfigError(f"jobs={jobs}: leaves no core (this machine has {_cpu_count()})")
+    return n
+
+
+def _cpu_count() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def local_pool() -> str:
+    """The default local pool: ``"fork"`` on Linux, else ``"loky"``.
+
+    Fork only on Linux: macOS forbids forking a process that has loaded some
+    system frameworks, and Windows has no fork.
+    """
+    return "fork" if sys.platform.startswith("linux") and hasattr(os, "fork") else "loky"
+
+
+def connect(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler``; ConfigError if it cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError(
+            "backend='dask': needs dask.distributed (pip install 'ctograph[dask]')"
+        ) from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except Exception as exc:  # OSError, TimeoutError, ValueError, ...
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"scheduler={scheduler!r}: cannot connect ({reason})") from None
+
+
+def execute(
+    chunks: Sequence, task: Callable, workers: int, *, pool: str | None = None, client=None
+) -> Iterator:
+    """Run ``task`` on each of ``chunks``; an iterator of the results, in any order.
+
+    Parameters
+    ----------
+    chunks : sequence
+    task : callable
+        A module-level function of one chunk (picklable by reference).
+    workers : int
+        Local processes; 1 (or a single chunk): in this process.
+    pool : {"fork", "loky"}, optional
+        The local pool; :func:`local_pool` by default. ``"fork"`` falls back to
+        ``"loky"`` while this process runs other threads (see below).
+    client : distributed.Client, optional
+        Run on this Dask cluster instead (``workers`` and ``pool`` are ignored).
+
+    Local workers start here, before this returns: fork them before
+    starting threads of your own (a progress bar) or storing anything.
+    """
+    if client is not None:
+        return _joblib(chunks, task, "dask", client=client)
+    if workers == 1 or len(chunks) <= 1:
+        return _in_process(chunks, task)
+    pool = local_pool() if pool is None else pool
+    if pool not in ("fork", "loky"):
+        raise ConfigError(f"pool={pool!r}: must be fork or loky")
+    # Forking a process that runs other threads can deadlock the child on a lock one of
+    # them held at the fork (logging's, an import lock). Our own threads (the progress
+    # bar) start after the fork; a caller's Python threads (a Dask client, a GUI) make
+    # us use loky instead. Native threads (OpenBLAS's, Arrow's pools) are fork-safe:
+    # their libraries reset them at fork, and the workers call neither.
+    if pool == "fork" and threading.active_count() == 1:
+        return ForkPool(chunks, task, workers)
+    return _joblib(chunks, task, "loky", n_jobs=workers)
+
+
+def _in_process(chunks, task: Callable) -> Iterator:
+    limit_threads()
+    for chunk in chunks:
+        yield task(chunk)
+
+
+def _joblib(chunks, task: Callable, backend: str, n_jobs: int = -1, client=None) -> Iterator:
+    from joblib import Parallel, delayed, parallel_config
+
+    if client is not None:  # the cluster's scheduler spreads the tasks
+        config, dispatch = {"client": client}, {}
+    else:  # every chunk queued at once: no worker waits for this process to send one
+        config, dispatch = {"inner_max_num_threads": 1}, {"pre_dispatch": "all"}
+    with parallel_config(backend=backend, **config):
+        parallel = Parallel(
+            n_jobs=n_jobs, return_as="generator_unordered", batch_size=1, **dispatch
+        )
+        gen = parallel(delayed(task)(c) for c in chunks)
+        try:
+            yield from gen
+        finally:
+            gen.close()
+
+
+class ForkPool:
+    """``workers`` processes forked from this one run ``task`` on the chunks.
+
+    A :class:`concurrent.futures.ProcessPoolExecutor` with the fork start
+    method: its workers are forked when it is made, all at once, from this
+    thread, so that they share the pages of what this process has loaded.
+    Iterate over it for the results, in the order they finish.
+
+    Attributes
+    ----------
+    processes : list of multiprocessing.Process
+        The workers.
+    """
+
+    def __init__(self, chunks: Sequence, task: Callable, workers: int):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        limit_threads()
+        before = set(multiprocessing.active_children())
+        self._pool = ProcessPoolExecutor(
+            workers,
+            mp_context=multiprocessing.get_context("fork"),
+            initializer=_start_worker,
+            initargs=(os.getpid(),),
+        )
+        try:
+            self._futures = [self._pool.submit(task, chunk) for chunk in chunks]
+        finally:  # the first submit forked them all
+            self.processes = [p for p in multiprocessing.active_children() if p not in before]
+            if not hasattr(self, "_futures"):
+                self._stop(kill=True)
+        self._gen = self._results()
+
+    def __iter__(self) -> Iterator:
+        return self._gen
+
+    def __next__(self):
+        return next(self._gen)
+
+    def close(self) -> None:
+        """Stop: kill the workers still running (none after the last result)."""
+        self._gen.close()
+        self._stop(kill=True)
+
+    def _results(self) -> Iterator:
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        finished = False
+        try:
+            for future in as_completed(self._futures):
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    self._stop(kill=True)
+                    raise WorkerError(self._deaths()) from None
+                yield result
+            finished = True
+        finally:
+            self._stop(kill=not finished)
+
+    def _stop(self, kill: bool) -> None:
+        if kill:
+            for p in self.processes:
+                with contextlib.suppress(OSError, ValueError):
+                    p.kill()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def _deaths(self) -> str:
+        """How the worker that broke the pool died (the pool terminates the others)."""
+        codes = [(p.pid, p.exitcode) for p in self.processes if p.exitcode not in (None, 0)]
+        first = [c for c in codes if c[1] != -signal.SIGTERM] or codes
+        if not first:
+            return "a worker process died"
+        return "; ".join(_death(pid, code) for pid, code in first)
+
+
+def _death(pid: int, code: int) -> str:
+    if code < 0:
+        return f"worker process {pid} was killed by {signal.Signals(-code).name}"
+    return f"worker process {pid} exited with status {code}"
+
+
+def _start_worker(parent_pid: int) -> None:
+    """In a forked worker: leave Ctrl-C to the main process, and die with it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent_pid:  # the main process died before prctl
+        os._exit(1)
+
+
+def load_here(load: Callable[[], None], compiling: Callable | None = None) -> None:
+    """Call ``load`` (load the kernels the workers need) in this process, before they fork.
+
+    ``compiling``, optional: a function returning a context manager to enter
+    around it (a notice that numba compiles, say). The threads started
+    meanwhile (such a notice's spinner) are waited for, so that the workers
+    can be forked from a process that runs no other thread.
+    """
+    before = set(threading.enumerate())
+    with compiling() if compiling is not None else contextlib.nullcontext():
+        load()
+    for thread in set(threading.enumerate()) - before:
+        thread.join(timeout=2.0)

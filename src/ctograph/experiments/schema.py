@@ -1,0 +1,70 @@
+"""The columns of stored rows: a run's (``DIR/runs``) and a world bound's (``DIR/bounds``).
+
+Every row carries the world it belongs to in full: one column per
+:class:`~ctograph.Scenario` field, typed after the field's default.
+"""
+
+from __future__ import annotations
+
+import functools
+
+__all__ = ["BOUND_COLUMNS", "RESULT_COLUMNS", "bound_columns", "run_columns", "world_columns"]
+
+#: Columns of a run's row that come from the run itself (after the world's).
+RESULT_COLUMNS = {
+    "rho": "float64",
+    "anot": "float64",
+    "wall_seconds": "float64",
+    "n_plans": "int64",
+    "version": "string",
+}
+#: Columns of a bound's row that come from the bound itself (after the world's and the seed).
+BOUND_COLUMNS = {
+    "rho_star": "float64",
+    "rho_star_start": "float64",
+    "wall_seconds": "float64",
+    "version": "string",
+}
+
+
+@functools.lru_cache(maxsize=1)
+def _world_columns() -> tuple[tuple[str, str], ...]:
+    from ctograph.config import Scenario
+
+    base = Scenario()
+    out = []
+    for name in Scenario.field_names():
+        v = getattr(base, name)
+        kind = (
+            "bool" if isinstance(v, bool)
+            else "int64" if isinstance(v, int)
+            else "float64" if isinstance(v, float)
+            else "string"
+        )  # fmt: skip
+        out.append((name, kind))
+    return tuple(out)
+
+
+def world_columns() -> dict[str, str]:
+    """Scenario field -> Arrow type name, in the Scenario's field order."""
+    return dict(_world_columns())
+
+
+def run_columns() -> dict[str, str]:
+    """Column name -> Arrow type name of a run's row, in order.
+
+    ``run_key``, ``cell_key``, ``controller`` (the sweep's label),
+    ``algorithm`` and ``params`` (JSON) of the controller, ``seed``, the world's
+    fields, then :data:`RESULT_COLUMNS`.
+    """
+    head = {"run_key": "string", "cell_key": "string", "controller": "string",
+            "algorithm": "string", "params": "string", "seed": "int64"}  # fmt: skip
+    return {**head, **world_columns(), **RESULT_COLUMNS}
+
+
+def bound_columns() -> dict[str, str]:
+    """Column name -> Arrow type name of a bound's row.
+
+    ``cell_key``, the world's fields, ``seed``, then :data:`BOUND_COLUMNS`.
+    """
+    return {"cell_key": "string", **world_columns(), "seed": "int64", **BOUND_COLUMNS}
