@@ -332,3 +332,59 @@ def test_a_sweep_imports_neither_pandas_nor_matplotlib(tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout.split("\n")[-2] == "[]"
     assert len(list((tmp_path / "out" / "runs").glob("part-*.parquet"))) == 3
+
+
+# ------------------------------------------------------------ compile notice
+def test_kernels_load_inside_compiling_before_the_workers_fork(tmp_path):
+    """The context (the CLI's compile notice) wraps the loading; its threads end before the fork."""
+    import contextlib
+    import threading
+
+    events = []
+
+    @contextlib.contextmanager
+    def compiling():
+        stop = threading.Event()
+        spinner = threading.Thread(target=lambda: stop.wait() or time.sleep(0.3))
+        spinner.start()  # as a spinner does: it ends a little after it is told to
+        events.append("enter")
+        yield
+        events.append("exit")
+        stop.set()
+
+    pools = []
+    real = runner.execute
+    enumerate_ = threading.enumerate
+    earlier = set(enumerate_())  # threads of earlier tests (Dask's, loky's) do not count
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(runner, "execute", lambda *a, **k: pools.append(real(*a, **k)) or pools[-1])
+        mp.setattr(ex.threading, "active_count", lambda: 1 + len(set(enumerate_()) - earlier))
+        run_sweep(sweep(seeds=2), tmp_path, jobs=2, chunk_size=4, compiling=compiling,
+                  on_part=lambda n: events.append("part"))  # fmt: skip
+    assert events[:2] == ["enter", "exit"] and events.count("enter") == 1
+    assert set(events[2:]) == {"part"}
+    assert isinstance(pools[0], ForkPool) == (local_pool() == "fork")  # not loky: no thread left
+
+
+def test_the_sweep_command_announces_compiling(tmp_path, monkeypatch):
+    import contextlib
+
+    from ctograph.cli import experiments as commands
+    from ctograph.cli import main
+
+    seen = []
+
+    def notice(label, quiet):
+        seen.append((label, quiet))
+        return contextlib.nullcontext()
+
+    monkeypatch.setattr(commands, "compile_notice", notice)
+    spec = tmp_path / "s.toml"
+    spec.write_text('name = "n"\nseeds = [0]\n[base]\nn_steps = 5\n[[controllers]]\nname = '
+                    '"hold"\n[[controllers]]\nname = "random"\n')  # fmt: skip
+    args = ["sweep", str(spec), "--out", str(tmp_path / "o"), "-j", "1", "--no-figures"]
+    assert main([*args, "-q", "--bound"]) == 0
+    assert seen == [("hold, random", True), ("rho*", True)]
+    seen.clear()
+    assert main([*args, "--fresh"]) == 0
+    assert seen == [("hold, random", False)]

@@ -25,7 +25,7 @@ from ctograph.experiments.schema import BOUND_COLUMNS, bound_columns, world_colu
 from ctograph.experiments.store import read_sweep
 from ctograph.experiments.sweep import Sweep
 
-__all__ = ["BOUNDS", "BoundStore", "read_bounds", "remove_bounds"]
+__all__ = ["BOUNDS", "BoundStore", "bound_parts", "has_bounds", "read_bounds"]
 
 BOUNDS = "bounds"
 
@@ -145,8 +145,3 @@ def read_bounds(root, sweep: Sweep | None = None):
 def has_bounds(root) -> bool:
     """Whether the store directory ``root`` has a bounds folder."""
     return (Path(root) / BOUNDS).is_dir()
-
-
-def remove_bounds(root) -> None:
-    """Delete the stored bounds of a store directory (nothing else)."""
-    bound_parts(root).remove()

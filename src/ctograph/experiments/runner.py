@@ -226,21 +226,20 @@ def run_sweep(
     if client is not None:
         workers = max(1, sum(client.nthreads().values()))
     try:
-        store.prepare()
-        chunks = pack(world_groups(todo), workers, chunk_size, MAX_CHUNK)
-        if client is None:
-            workers = min(workers, max(1, len(chunks)))
-            if todo and (workers == 1 or (backend == "local" and local_pool() == "fork")):
-                load_here(lambda: warm_runs(todo), compiling)
-        # Local workers start here: after the store has its lock (which they do not
-        # keep) and the kernels are loaded, before the progress bar starts its thread.
-        results = execute(
-            chunks, run_chunk, workers, pool="loky" if backend == "loky" else None, client=client
-        )
-        progress = Progress(sweep.name, "runs", sweep.n_runs, n_skipped, quiet)
-        store_results(results, store.write_part, progress, on_part)
+        with store:
+            store.prepare()
+            chunks = pack(world_groups(todo), workers, chunk_size, MAX_CHUNK)
+            if client is None:
+                workers = min(workers, max(1, len(chunks)))
+                if todo and (workers == 1 or (backend == "local" and local_pool() == "fork")):
+                    load_here(lambda: warm_runs(todo), compiling)
+            # Local workers start here: after the store has its lock (which they do not
+            # keep) and the kernels are loaded, before the progress bar starts its thread.
+            pool = "loky" if backend == "loky" else None
+            results = execute(chunks, run_chunk, workers, pool=pool, client=client)
+            progress = Progress(sweep.name, "runs", sweep.n_runs, n_skipped, quiet)
+            store_results(results, store.write_part, progress, on_part)
     finally:
-        store.close()
         if client is not None:
             client.close()
     return SweepRun(

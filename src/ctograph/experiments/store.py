@@ -42,7 +42,7 @@ from ctograph.experiments.parts import PartStore, arrow_array
 from ctograph.experiments.schema import RESULT_COLUMNS, run_columns, world_columns
 from ctograph.experiments.sweep import Sweep, Task, parse_sweep
 
-__all__ = ["Store", "load", "read_runs", "read_sweep", "remove", "write_text"]
+__all__ = ["Store", "load", "read_runs", "read_sweep", "remove", "run_parts", "write_text"]
 
 MANIFEST = "sweep.json"
 RUNS = "runs"
@@ -153,11 +153,6 @@ class Store:
                 cols[name].append(results[name][i])
         self.runs.write(cols)
         return len(results["run_key"])
-
-    # -------------------------------------------------------------- reading
-    def read(self):
-        """Stored rows of this sweep as a pyarrow Table, sorted by (cell, controller, seed)."""
-        return read_runs(self.root, self.sweep)
 
 
 def task_row(sweep: Sweep, task: Task) -> dict[str, Any]:
