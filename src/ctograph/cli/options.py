@@ -33,7 +33,7 @@ class Opt:
     type : type
         Its type for typer (``int | None``, ``Path``, ...).
     default : object
-        Its default (``None``: not given).
+        Its default (``None``: not given; ``...``: required).
     decls : tuple of str
         Option names (``"--sensor-range", "--sr"``); empty for an argument.
     help : str
