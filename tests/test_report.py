@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats
@@ -12,9 +11,9 @@ from ctograph.experiments.markdown import to_markdown
 from ctograph.experiments.published import read_published
 from ctograph.experiments.report import write_report
 from ctograph.experiments.results import Results
-from ctograph.experiments.summary import paired_rows, table_rows
 from ctograph.experiments.runner import run_sweep
 from ctograph.experiments.store import load
+from ctograph.experiments.summary import paired_rows, table_rows
 from ctograph.experiments.sweep import parse_sweep
 
 EXPECTED_MARKDOWN = """\
