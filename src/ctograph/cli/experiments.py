@@ -48,7 +48,6 @@ SHARED = {
         Opt("chunk_size", int | None, None, ("--chunk-size",),
             "Runs per task and per stored part (default: auto)."),
         Opt("figures", bool, True, ("--figures/--no-figures",), "Write the PNG figures."),
-        Opt("as_json", bool, False, ("--json",), "Print the result as JSON."),
         Opt("with_bound", bool, False, ("--bound",),
             "Also compute rho*, the ceiling no controller can exceed, of every world (model §9)."),
     )
@@ -90,7 +89,8 @@ BOUND_OPTIONS = (
                         help="Local worker processes; -1 = all cores [default: -1 with DIR, "
                         "else 1]."),
     dataclasses.replace(SHARED["fresh"], help="With DIR: delete the stored bounds first."),
-    *_shared("quiet", "figures", "as_json"),
+    *_shared("quiet", "figures"),
+    Opt("as_json", bool, False, ("--json",), "Print the result as JSON."),
 )  # fmt: skip
 
 
