@@ -11,10 +11,11 @@ key, state, graph, rules, out)``, which picks the planner by the type of its
 parameter record (``KMeansParams``, ``HillClimbParams``, ...):
 
 :func:`time_python` replays the calls one by one from Python, timed with
-``time.perf_counter_ns()`` around ``plan(...)``: this includes the dictionary
-look-up of the planner and numba's dispatch with the unboxing of its 8
-arguments (records of arrays), a few microseconds, which the ``hold`` planner
-(which only copies N points) measures on the same states.
+``time.perf_counter_ns()`` around each call, made as ``Simulation`` makes it
+from Python: through the compiled entry point of the arguments' layout
+(``_kernels.fastcall``), so the unboxing of its 8 arguments (records of arrays)
+is included but not numba's typing of them; the ``hold`` planner (which only
+copies N points) measures that overhead on the same states.
 
 :func:`time_compiled` replays them inside compiled code, timed with the CPU's
 time-stamp counter read just before and after each ``plan`` call: the replay
@@ -42,9 +43,10 @@ from numba.extending import intrinsic
 from ctograph import Scenario
 from ctograph._kernels.baselines import HoldParams
 from ctograph._kernels.coverage import counter_nb
+from ctograph._kernels.fastcall import FastCall, layout
 from ctograph._kernels.hill_climb import HCHP, HillClimbParams, perturb_nb
 from ctograph._kernels.loop import command_nb, is_update_nb, physics_nb
-from ctograph._kernels.planner import plan
+from ctograph._kernels.planner import kernel_of, plan
 from ctograph._kernels.prediction import predict_packed_nb
 from ctograph._kernels.state import COMMANDS, STEP, Keys, State, TargetState, new_work
 from ctograph.controllers import ControllerSpec
@@ -197,9 +199,13 @@ def time_python(runs, repeats: int = 3, as_hold: bool = False, cpu: bool = False
             graph, rules, key = run["graph"], run["rules"], run["key"]
             calls = [(params, work, int(run["calls"][i]), key, state_of(run, i), graph, rules,
                       out) for i in range(run["calls"].shape[0])]  # fmt: skip
+            # called as Simulation calls a kernel: through the entry point of the arguments'
+            # layout, typed once (``_kernels.fastcall``)
+            fast = FastCall(kernel_of(type(params)))
+            key = layout(calls[0]) if calls else None
             for i, a in enumerate(calls):
                 t0 = clock()
-                plan(*a)
+                fast.call(key, *a)
                 t1 = clock()
                 ns[rep, col] = t1 - t0
                 col += 1

@@ -4,10 +4,11 @@ For each compiled controller: run the base configuration (docs/model.md §8) for
 some seeds, record the state at every update step (``_replay.record``), then
 time each planning call on those states three ways:
 
-- ``python_raw``: ``time.perf_counter_ns()`` around a direct
-  ``_kernels.planner.plan(params, work, call, key, state, graph, rules, out)``
-  call from Python: the planner's look-up by record type, numba's dispatch
-  and the unboxing of its 8 arguments (records of arrays) included;
+- ``python_raw``: ``time.perf_counter_ns()`` around a call of the planner's
+  kernel ``(params, work, call, key, state, graph, rules, out)`` from Python,
+  made as ``Simulation`` makes it (the entry point of the arguments' layout,
+  ``_kernels.fastcall``): the unboxing of its 8 arguments (records of arrays)
+  included;
 - ``python_net``: ``python_raw`` minus the median ``python_raw`` of the ``hold``
   planner (which copies N points) on the same states: the dispatch overhead
   taken out;

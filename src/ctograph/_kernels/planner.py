@@ -28,6 +28,11 @@ def register_planner(params_type, kernel):
     return kernel
 
 
+def kernel_of(params_type):
+    """The kernel registered for records of class ``params_type``; KeyError if none."""
+    return _PLANNERS[params_type]
+
+
 def plan(params, work, call, key, state, graph, rules, out):
     """Run the planner of ``type(params)``: write N x 2 destinations into ``out``."""
     _PLANNERS[type(params)](params, work, call, key, state, graph, rules, out)
