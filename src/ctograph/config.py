@@ -25,23 +25,57 @@ __all__ = ["ALIASES", "CONSTRAINTS", "ConfigError", "Scenario"]
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
 
+#: Sanity limits: far beyond any map or team this simulator is meant for, and small enough
+#: that nothing overflows, hangs or asks for more memory than a machine has.
+MAX_LENGTH = 1e9  # field units: a million kilometres, in metres
+MAX_OBSERVERS = 100_000
+MAX_TARGETS = 10_000_000
+MAX_VERTICES = 1_000_000
+MAX_STEPS = 100_000_000
+MIN_UPDATE_RATE = 1e-9
+
+_LENGTH_WHY = "at most 1e9: a million kilometres in metres"
+_SPEED_WHY = "at most 1e9 per step"
+
 CONSTRAINTS = {
-    "width": (Interval(float, 0.0, low_open=True), "W, field units, model §1"),
-    "height": (Interval(float, 0.0, low_open=True), "H, field units, model §1"),
-    "n_observers": (Interval(int, 1), "N, model §3"),
-    "n_targets": (Interval(int, 1), "M, model §2"),
-    "n_vertices": (Interval(int, 3), "vertices of the delaunay graph, model §1"),
-    "sensor_range": (Interval(float, 0.0, low_open=True), "SR, field units, model §3"),
-    "target_speed": (Interval(float, 0.0), "RV, field units per step, model §2"),
+    "width": (Interval(float, 0.0, MAX_LENGTH, low_open=True, why=_LENGTH_WHY),
+              "W, field units, model §1"),
+    "height": (Interval(float, 0.0, MAX_LENGTH, low_open=True, why=_LENGTH_WHY),
+               "H, field units, model §1"),
+    "n_observers": (
+        Interval(int, 1, MAX_OBSERVERS, why="planning costs grow with N; the planners are "
+                 "measured up to 1,000"),
+        "N, model §3",
+    ),
+    "n_targets": (
+        Interval(int, 1, MAX_TARGETS, why="a target's state takes about 100 bytes per run"),
+        "M, model §2",
+    ),
+    "n_vertices": (
+        Interval(int, 3, MAX_VERTICES, why="a Delaunay graph of 10^6 vertices takes seconds "
+                 "to draw"),
+        "vertices of the delaunay graph, model §1",
+    ),
+    "sensor_range": (Interval(float, 0.0, MAX_LENGTH, low_open=True, why=_LENGTH_WHY),
+                     "SR, field units, model §3"),
+    "target_speed": (Interval(float, 0.0, MAX_LENGTH, why=_SPEED_WHY),
+                     "RV, field units per step, model §2"),
     "observer_speed": (
-        Interval(float, 0.0, low_open=True),
+        Interval(float, 0.0, MAX_LENGTH, low_open=True, why=_SPEED_WHY),
         "observer maximum speed, field units per step, model §3",
     ),
-    "update_rate": (Interval(float, 0.0, 1.0, low_open=True), "UR, model §4"),
+    "update_rate": (
+        Interval(float, MIN_UPDATE_RATE, 1.0, why="below 1e-9 the update period 1/UR would "
+                 "overflow the step counter"),
+        "UR, model §4",
+    ),
     "update": (Options(("periodic", "lossy")), "update mode, model §4"),
-    "n_steps": (Interval(int, 1), "T, steps, model §5"),
+    "n_steps": (
+        Interval(int, 1, MAX_STEPS, why="the per-step counts alone take 8 bytes a step"),
+        "T, steps, model §5",
+    ),
     "u_turns": (Boolean(), "whether targets may turn back at a vertex, model §2"),
-}
+}  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -17,13 +17,18 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Interval:
-    """A number in an interval. ``kind`` is ``int`` or ``float``."""
+    """A number in an interval. ``kind`` is ``int`` or ``float``.
+
+    ``why`` says why the interval ends where it does (for a bound that is a
+    sanity limit rather than a rule of the model); it goes into the message.
+    """
 
     kind: type
     low: float | None = None
     high: float | None = None
     low_open: bool = False
     high_open: bool = False
+    why: str = ""
 
     def coerce(self, value):
         if isinstance(value, bool):
@@ -111,7 +116,9 @@ def _fmt(x) -> str:
 
 def check(name: str, value, constraint, note: str = ""):
     """Return ``value`` coerced to the constraint's type, or raise ConfigError."""
-    suffix = f" ({note})" if note else ""
+    why = getattr(constraint, "why", "")
+    notes = "; ".join(n for n in (note, why) if n)
+    suffix = f" ({notes})" if notes else ""
     try:
         x = constraint.coerce(value)
     except (TypeError, ValueError, OverflowError):

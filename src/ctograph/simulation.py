@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -32,11 +33,20 @@ from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import Controller, ControllerSpec, StateView
 from ctograph.controllers.compiled import CompiledController, rules_of
+from ctograph.resources import check_memory, run_bytes
 from ctograph.result import RunResult
 from ctograph.targets import positions
 from ctograph.world import World
 
 __all__ = ["BACKENDS", "ControllerOutputError", "Simulation", "Snapshot", "simulate"]
+
+#: Most vertices a target may pass in one step (RV / shortest edge): every step stays finite.
+MAX_CROSSINGS = 1_000_000
+#: Steps run first, in the calling thread, to time a long ``step`` call.
+PROBE_STEPS = 256
+#: A ``step`` call whose remaining steps would take longer than this (seconds) runs them in a
+#: worker thread, so that Ctrl-C stops it between two steps.
+THREAD_AFTER_SECONDS = 0.3
 
 #: The compiled step loops and the one-step kernel, called through their entry points
 #: once the arguments' layout has been seen (``_kernels.fastcall``).
@@ -72,6 +82,18 @@ def _check_plan(out, n_observers: int, who: str) -> np.ndarray:
     if not np.isfinite(plan).all():
         raise ControllerOutputError(f"{who} returned non-finite destinations")
     return plan
+
+
+def _check_crossings(scenario, graph) -> None:
+    # A target passes at most RV / (shortest edge) + 1 vertices a step; bounding that keeps
+    # every step's work finite, whatever the numbers (model §2).
+    shortest = float(np.min(graph.lengths)) if graph.lengths.size else 0.0
+    if scenario.target_speed > MAX_CROSSINGS * shortest:
+        raise ConfigError(
+            f"target_speed={scenario.target_speed:g}: a target would pass up to "
+            f"{scenario.target_speed / shortest:.3g} vertices a step on this graph (shortest "
+            f"edge {shortest:.3g} field units); at most {MAX_CROSSINGS:,} (model §2)"
+        )
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -154,8 +176,10 @@ class Simulation:
             raise TypeError(f"scenario must be a Scenario, not {type(scenario).__name__}")
         self.spec = ControllerSpec.of(controller)
         self.controller = controller if isinstance(controller, Controller) else self.spec.make()
+        check_memory(run_bytes(scenario, self.controller, record), "this run")
         if world is None or world.scenario != scenario or world.seed != seed:
             world = World.build(scenario, seed)
+        _check_crossings(scenario, world.graph)
         self.world = world
         self.backend = backend
         s = scenario
@@ -188,6 +212,7 @@ class Simulation:
             self._tracks.observers[0] = self._state.observers
             self._tracks.targets[0] = self._state.target_xy
         self._rng = np.random.default_rng(st.controller_seed)
+        self._stop = np.zeros(1, dtype=np.int64)  # set to stop a compiled loop between steps
         self._reset_done = False
         self._wall = 0.0
         self._setup_controller()
@@ -299,8 +324,47 @@ class Simulation:
     def _run_loop(self, n_steps: int) -> None:
         """``n_steps`` steps of the compiled loop (0: only make sure it is compiled)."""
         args = (self._params, self._work, self._state, self._graph, self._rules, self._keys,
-                int(n_steps), self._counts, self._tracks)  # fmt: skip
+                int(n_steps), self._counts, self._tracks, self._stop)  # fmt: skip
         _fast(self._loop()).call(self._layout_of_record(), *args)
+
+    def _run_compiled(self, k: int) -> None:
+        """``k`` steps of the compiled loop, stoppable by Ctrl-C within a fraction of a second.
+
+        A first slice of the steps runs in this thread and times the rest. If
+        the rest would take long, it runs in a worker thread (the compiled loop
+        releases the GIL) that stops between two steps when asked, while this
+        thread waits and stays able to receive KeyboardInterrupt.
+        """
+        first = min(k, PROBE_STEPS)
+        start = time.perf_counter()
+        self._run_loop(first)
+        rest = k - first
+        if not rest:
+            return
+        if (time.perf_counter() - start) / first * rest < THREAD_AFTER_SECONDS:
+            self._run_loop(rest)
+            return
+        failure = []
+
+        def work():
+            try:
+                self._run_loop(rest)
+            except BaseException as exc:  # re-raised in the calling thread
+                failure.append(exc)
+
+        self._stop[0] = 0
+        worker = threading.Thread(target=work, name="ctograph-run", daemon=True)
+        worker.start()
+        try:
+            while worker.is_alive():
+                worker.join(0.05)
+        except BaseException:
+            self._stop[0] = 1  # the loop ends after the step it is in
+            worker.join()
+            self._stop[0] = 0
+            raise
+        if failure:
+            raise failure[0]
 
     def _loop(self):
         from ctograph._kernels import loop
@@ -349,7 +413,7 @@ class Simulation:
             k -= 1
         if k:
             if self._engine == "compiled":
-                self._run_loop(k)
+                self._run_compiled(k)
             else:
                 self._python_steps(k)
         self._wall += time.perf_counter() - start
@@ -495,6 +559,7 @@ class Simulation:
         tr = snapshot.tracks
         sim._tracks = Tracks(tr.record, tr.observers.copy(), tr.targets.copy())
         sim._rng = copy.deepcopy(snapshot.rng)
+        sim._stop = np.zeros(1, dtype=np.int64)
         sim._reset_done = snapshot.reset_done
         sim._wall = snapshot.wall_seconds
         sim._setup_controller()

@@ -59,12 +59,14 @@ def physics_nb(state, graph, rules, branches_key, counter):
     return count_with_nb(counter, state.observers, state.target_xy, rules.sensor_range)
 
 
-def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks):
+def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks, stop):
     """Run ``n_steps`` steps from ``state`` (updated in place) with the planner of ``params``.
 
     ``counts[t]`` receives count_t for each step t run; with ``tracks.record``,
     ``tracks.observers[t + 1]`` and ``tracks.targets[t + 1]`` the positions
     after step t. Scratch beyond ``work`` is O(N + M), allocated once per call.
+    Before each step the loop reads ``stop[0]`` (int64) and returns early if it
+    is not 0: another thread can stop a long run between two steps.
     """
     n_obs = state.observers.shape[0]
     counter = counter_nb(
@@ -73,6 +75,8 @@ def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks)
     new = np.empty((n_obs, 2))
     clock = state.clock
     for _ in range(n_steps):
+        if stop[0] != 0:
+            break
         t = clock[STEP]
         if is_update_nb(t, rules):
             plan(params, work, clock[COMMANDS], keys.controller, state, graph, rules, new)

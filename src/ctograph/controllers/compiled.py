@@ -66,6 +66,11 @@ class CompiledController(Controller):
         """Sizes (float64, int64) of the scratch buffers the kernel needs."""
         return 1, 1
 
+    def memory_bytes(self, scenario) -> int:
+        """Memory the kernel needs during a run, bytes: its scratch, and what it allocates."""
+        n_float, n_int = self.workspace(scenario)
+        return 8 * (n_float + n_int)
+
     def reset(self, view: StateView) -> None:
         self._record = self.params_record(view.scenario)
         self._work = new_work(*self.workspace(view.scenario))

@@ -26,12 +26,16 @@ import math
 import numpy as np
 
 from ctograph._kernels import greedy as K
-from ctograph.constraints import Boolean, Interval, Options
+from ctograph.constraints import Boolean, ConfigError, Interval, Options
 from ctograph.controllers.base import Param, register
 from ctograph.controllers.compiled import CompiledController
 from ctograph.prediction import default_limits, empty_predicted, predict_states_np
 
 __all__ = ["GreedyPredictive", "plan_greedy_np", "plan_points_np", "schedule"]
+
+#: Longest horizon H, steps: the prediction's work grows with it.
+MAX_HORIZON = 100_000
+_HORIZON_WHY = "the prediction's work grows with the horizon"
 
 _IDLE = {"keep": K.KEEP, "stay": K.STAY, "seek": K.SEEK}
 
@@ -148,33 +152,49 @@ class GreedyPredictive(CompiledController):
     kernel = K.plan_greedy_nb
     PARAMS = {
         # the horizon and its sampling
-        "horizon": Param(0, Interval(int, 0), "look-ahead H, steps, >= 0 (0: automatic)"),
+        "horizon": Param(
+            0,
+            Interval(int, 0, MAX_HORIZON, why=_HORIZON_WHY),
+            "look-ahead H, steps, >= 0 (0: automatic)",
+        ),
         "horizon_scale": Param(
             2.0,
-            Interval(float, 0.0),
+            Interval(float, 0.0, 10_000.0, why="at most 10,000"),
             "shortest automatic horizon, in units of SR / observer speed (steps), >= 0",
         ),
         "discount": Param(
             0.95, Interval(float, 0.0, 1.0, low_open=True), "per-step weight factor, in (0, 1]"
         ),
-        "n_samples": Param(6, Interval(int, 1), "sample times in the horizon, >= 1"),
-        "max_paths": Param(16, Interval(int, 1), "predicted points per target and time, >= 1"),
+        "n_samples": Param(
+            6, Interval(int, 1, 1000, why="at most 1,000"), "sample times in the horizon, >= 1"
+        ),
+        "max_paths": Param(
+            16,
+            Interval(int, 1, 4096, why="scratch grows as samples x M x max_paths"),
+            "predicted points per target and time, >= 1",
+        ),
         # the moves
         "track": Param(True, Boolean(), "tracking moves (follow a target or a pair)"),
         "pairs": Param(True, Boolean(), "pair anchors and midpoints of targets within 2 SR"),
         "max_moves": Param(
             16,
-            Interval(int, 0),
+            Interval(int, 0, 100_000, why="at most 100,000"),
             "tracking and fixed-point moves per observer, nearest first, >= 0 (0: all)",
         ),
         # the scoring
         "travel": Param(True, Boolean(), "score the flight (False: as if already there)"),
         "commit": Param(
-            1.0, Interval(float, 0.0), "bonus of keeping to the current plan, target-steps, >= 0"
+            1.0,
+            Interval(float, 0.0, 1e6, why="at most 10^6"),
+            "bonus of keeping to the current plan, target-steps, >= 0",
         ),
         # the optimisation
-        "local_sweeps": Param(2, Interval(int, 0), "one-observer local search sweeps, >= 0"),
-        "swap_sweeps": Param(2, Interval(int, 0), "two-observer goal swap sweeps, >= 0"),
+        "local_sweeps": Param(
+            2, Interval(int, 0, 1000, why="at most 1,000"), "one-observer local search sweeps, >= 0"
+        ),
+        "swap_sweeps": Param(
+            2, Interval(int, 0, 1000, why="at most 1,000"), "two-observer goal swap sweeps, >= 0"
+        ),
         "idle": Param(
             "seek",
             Options(tuple(_IDLE)),
@@ -187,8 +207,22 @@ class GreedyPredictive(CompiledController):
         p = self.params
         if p["horizon"] > 0:
             return p["horizon"]
-        shortest = math.ceil(p["horizon_scale"] * scenario.sensor_range / scenario.observer_speed)
-        return max(1, shortest, scenario.period + K.LOOKAHEAD)
+        shortest = p["horizon_scale"] * scenario.sensor_range / scenario.observer_speed
+        automatic = max(1, scenario.period + K.LOOKAHEAD)
+        if shortest > MAX_HORIZON or automatic > MAX_HORIZON:
+            raise ConfigError(
+                f"greedy-predictive: the automatic horizon max(horizon_scale * SR / v, P) = "
+                f"{max(shortest, automatic):.3g} steps is over {MAX_HORIZON:,} ({_HORIZON_WHY}); "
+                "give horizon = ... or a smaller horizon_scale (model §6.9)"
+            )
+        return max(math.ceil(shortest), automatic)
+
+    def memory_bytes(self, scenario) -> int:
+        """Per plan: the predicted points (6 arrays of samples x M x max_paths) and the
+        target pairs (two int64 arrays of M (M + 1) / 2)."""
+        m = scenario.n_targets
+        samples = min(self.params["n_samples"], self.horizon(scenario))
+        return 48 * samples * m * self.params["max_paths"] + 8 * m * (m + 1)
 
     @staticmethod
     def twin(params, work, call, key, state, graph, rules, out):

@@ -52,10 +52,14 @@ __all__ = ["HillClimb", "HillClimbHeuristic", "HillClimbPrediction", "plan_hill_
 DEFAULT_HORIZON = 10
 
 _COMMON = {
-    "n_candidates": Param(100, Interval(int, 1), "random candidates per update, >= 1"),
+    "n_candidates": Param(
+        100,
+        Interval(int, 1, 1_000_000, why="each costs a score of every target per update"),
+        "random candidates per update, >= 1",
+    ),
     "delta": Param(
         10.0,
-        Interval(float, 0.0, low_open=True),
+        Interval(float, 0.0, 1e9, low_open=True, why="at most 1e9 field units"),
         "half-width of the uniform perturbation per coordinate, field units, > 0",
     ),
     "perturb": Param(
@@ -154,10 +158,14 @@ class HillClimbPrediction(HillClimb):
         **_COMMON,
         "horizon": Param(
             DEFAULT_HORIZON,
-            Interval(int, -1),
+            Interval(int, -1, 100_000, why="at most 100,000 steps ahead"),
             "look-ahead h, steps, >= 0; -1 = the update period round(1/UR)",
         ),
-        "max_paths": Param(64, Interval(int, 1), "cap on predicted points per target, >= 1"),
+        "max_paths": Param(
+            64,
+            Interval(int, 1, 4096, why="scratch grows as M x max_paths"),
+            "cap on predicted points per target, >= 1",
+        ),
     }
 
     def horizon(self, scenario) -> int:

@@ -27,7 +27,7 @@ from ctograph.controllers.compiled import CompiledController
 __all__ = ["KMeans", "KMeansMason", "lloyd_np", "plan_kmeans_np"]
 
 _ALPHA = Interval(float, 0.0, 1.0, low_open=True)
-_MAX_ITER = Interval(int, 1)
+_MAX_ITER = Interval(int, 1, 1_000_000, why="at most 10^6 iterations")
 
 
 @register
