@@ -177,15 +177,39 @@ class Scenario:
     @classmethod
     def from_toml(cls, path) -> Scenario:
         """Read a scenario file: TOML whose keys are field names."""
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except FileNotFoundError:
-            raise ConfigError(f"config={str(path)!r}: no such file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"config={str(path)!r}: cannot be read ({exc})") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"config={str(path)!r}: not valid TOML ({exc})") from None
-        return cls.from_dict(data, source=f"config={str(path)!r}")
+        where = f"config={str(path)!r}"
+        return cls.from_dict(read_toml(path, where), source=where)
+
+
+#: Largest configuration file read, bytes: far more than any scenario or sweep needs.
+MAX_CONFIG_BYTES = 10_000_000
+
+
+def read_toml(path, where: str) -> dict[str, Any]:
+    """The table of a TOML file; ConfigError (one line, starting with ``where``) if it is not one.
+
+    Refuses what is not a regular file (a directory, a device such as /dev/zero, a
+    FIFO), files over ``MAX_CONFIG_BYTES``, undecodable text, invalid or too deeply
+    nested TOML.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{where}: no such file")
+    if not path.is_file():
+        what = "a directory" if path.is_dir() else "not a regular file"
+        raise ConfigError(f"{where}: is {what} (a TOML file is needed)")
+    try:
+        size = path.stat().st_size
+        if size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{where}: {size:,} bytes, over the {MAX_CONFIG_BYTES:,} read")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{where}: not UTF-8 text") from None
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: not valid TOML (nested too deeply)") from None

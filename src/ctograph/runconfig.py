@@ -17,11 +17,10 @@ defaults; everything is validated once, by ``Scenario`` and ``ControllerSpec``.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Any
 
-from ctograph.config import Scenario
+from ctograph.config import Scenario, read_toml
 from ctograph.constraints import ConfigError
 from ctograph.controllers import DEFAULT_CONTROLLER, ControllerSpec
 
@@ -30,18 +29,8 @@ __all__ = ["build_run", "parse_params", "read_run_file"]
 
 def read_run_file(path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The world fields and the ``[controller]`` table of a run file (both unvalidated)."""
-    path = Path(path)
     where = f"config={str(path)!r}"
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{where}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{where}: cannot be read ({exc})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{where}: not valid TOML ({exc})") from None
+    data = read_toml(path, where)
     controller = data.pop("controller", {})
     if not isinstance(controller, dict):
         raise ConfigError(f"{where}: 'controller' must be a table (name = ..., parameters)")

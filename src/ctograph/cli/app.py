@@ -66,6 +66,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, GraphError) as exc:
         typer.echo(f"ctograph: error: {one_line(exc)}", err=True)
         return 2
+    except OSError as exc:  # the disk, not the input: a full disk, a file gone, no permission
+        where = f" ({exc.filename})" if exc.filename else ""
+        typer.echo(f"ctograph: error: {one_line(exc.strerror or exc)}{where}", err=True)
+        return 2
+    except MemoryError:
+        typer.echo("ctograph: error: out of memory", err=True)
+        return 2
     except _click_errors.NoArgsIsHelpError as exc:
         typer.echo(exc.ctx.get_help() if exc.ctx else one_line(exc.format_message()))
         return 0

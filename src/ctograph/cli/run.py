@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from ctograph.atomic import atomic_group, check_writable
 from ctograph.cli.app import app
 from ctograph.cli.notice import compile_notice
 from ctograph.cli.options import (
@@ -70,24 +71,19 @@ def run(o) -> None:
     last = scenario.n_steps - 1
     if o.snapshot_step is not None and not 0 <= o.snapshot_step <= last:
         raise ConfigError(f"snapshot_step={o.snapshot_step}: must be in [0, {last}]")
-    for path, suffix in ((o.save, ".npz"), (o.snapshot, ".png")):
-        if path is not None and path.suffix.lower() != suffix:
-            raise ConfigError(f"{path}: the file name must end in {suffix}")
-    record = o.save is not None or o.snapshot is not None
+    outputs = {
+        option: check_writable(path, option, suffix)
+        for option, path, suffix in (("--save", o.save, ".npz"), ("--snapshot", o.snapshot, ".png"))
+        if path is not None
+    }
+    record = bool(outputs)
     sim = Simulation(scenario, spec, o.seed, backend=o.backend, record=record)
     for note in sim.world.graph.notes:
         typer.echo(f"graph: {note}", err=True)
     with compile_notice(spec.name, quiet=o.as_json):
         sim.compile()
     result = sim.run()
-    if o.save is not None:
-        from ctograph.export import save_npz
-
-        save_npz(result, o.save)
-    if o.snapshot is not None:
-        from ctograph.viz.snapshot import save_snapshot
-
-        save_snapshot(result, o.snapshot, o.snapshot_step)
+    _write_outputs(result, outputs, o.snapshot_step)
     if o.as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
@@ -101,6 +97,22 @@ def run(o) -> None:
         typer.echo(f"saved {o.save}")
     if o.snapshot is not None:
         typer.echo(f"snapshot {o.snapshot}")
+
+
+def _write_outputs(result, outputs: dict, snapshot_step) -> None:
+    """Every output file of a run, or none of them (``atomic_group``)."""
+    if not outputs:
+        return
+    with atomic_group(list(outputs.values())) as temps:
+        for (option, _), tmp in zip(outputs.items(), temps, strict=True):
+            if option == "--save":
+                from ctograph.export import save_npz
+
+                save_npz(result, tmp)
+            else:
+                from ctograph.viz.snapshot import save_snapshot
+
+                save_snapshot(result, tmp, snapshot_step)
 
 
 @app.command()

@@ -1,0 +1,118 @@
+"""Every input ends as promised: a valid run, or one error line, exit 2, nothing written.
+
+The corpus is tests/hostile.py (``python tests/hostile.py`` prints its tally).
+"""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import hostile
+from ctograph.config import Scenario
+from ctograph.constraints import ConfigError
+from ctograph.runconfig import read_run_file
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+INPUTS = hostile.run_inputs()
+
+
+@pytest.fixture
+def folder(tmp_path):
+    hostile._files(tmp_path)
+    yield tmp_path
+    (tmp_path / "read_only").chmod(0o700)
+
+
+@pytest.mark.parametrize(("label", "argv"), INPUTS, ids=[label for label, _ in INPUTS])
+def test_every_input_is_a_valid_run_or_one_clean_error(label, argv, folder):
+    before = hostile.listing(folder)
+    status, out, err = hostile.run_one(argv, folder)
+    assert hostile.verdict(status, out, err, before, hostile.listing(folder)) is None
+
+
+def test_the_corpus_covers_each_family():
+    labels = " ".join(label for label, _ in INPUTS)
+    for family in ("--sr=", "--param", "--config", "--graph", "--save", "--snapshot", "valid:",
+                   "--targets 1000000000", "bomb", "zero"):  # fmt: skip
+        assert family in labels
+    assert len(INPUTS) > 300
+
+
+def test_the_verdict_catches_what_it_must():
+    assert hostile.verdict(1, "", "Traceback (most recent call last):", {}, {}) == "traceback"
+    assert hostile.verdict(2, "", "ctograph: error: a\nmore\n", {}, {}).startswith("stderr")
+    assert hostile.verdict(2, "", "ctograph: error: x\n", {"a": 1}, {"a": 2}).startswith("a failed")
+    assert hostile.verdict(2, "", "ctograph: error: x\n", {}, {}) is None
+
+
+def test_ctrl_c_stops_a_long_compiled_run_within_two_seconds(tmp_path):
+    # about a minute of work: 10^10 target-steps
+    cmd = [sys.executable, "-m", "ctograph", "run", "-a", "hold", "--targets", "100000",
+           "--steps", "100000"]  # fmt: skip
+    env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         cwd=tmp_path)  # fmt: skip
+    # wait until the run itself has started (compilation may take a while on a cold cache)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.5)
+        if _cpu_seconds(p.pid) > 3.0:
+            break
+    sent = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130 and "interrupted" in err
+    assert time.monotonic() - sent < 2.0
+    assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def _cpu_seconds(pid: int) -> float:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    import os
+
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.floats(allow_nan=True), st.text(max_size=30),
+    st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=5), st.integers(),
+                                                         max_size=2),
+)  # fmt: skip
+FIELDS = st.sampled_from([*Scenario.field_names(), "speed", "algorithm", ""])
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.dictionaries(FIELDS, VALUES, max_size=6))
+def test_the_scenario_loader_gives_a_scenario_or_a_clean_error(data):
+    data.pop("graph", None)  # a path: tried by the corpus
+    try:
+        s = Scenario.from_dict(data)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert isinstance(s.n_observers, int) and s.update_rate > 0
+
+
+TOML_CHARS = st.text(alphabet=st.sampled_from(list("abn_=[]{}\"'#., 0123456789\n-+e")), max_size=80)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(TOML_CHARS)
+def test_the_run_file_loader_gives_tables_or_a_clean_error(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("toml") / "run.toml"
+    path.write_text(text)
+    try:
+        world, controller = read_run_file(path)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert isinstance(world, dict) and isinstance(controller, dict)
