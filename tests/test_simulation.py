@@ -316,3 +316,16 @@ def test_step_arguments_and_the_end_of_the_run():
     assert sim.result().counts.shape == (5,)
     with pytest.raises(ConfigError, match="backend"):
         ctograph.Simulation(Scenario(), "hold", backend="gpu")
+
+
+def test_a_long_run_reports_its_progress():
+    s = Scenario(n_steps=600_000, n_observers=2, n_targets=400, n_vertices=10)
+    seen = []
+    r = ctograph.Simulation(s, "hold", seed=0).run(progress=lambda done, total: seen.append(done))
+    assert r.counts.size == s.n_steps
+    assert seen and seen == sorted(seen) and 0 < seen[-1] <= s.n_steps
+    fast = []
+    ctograph.Simulation(Scenario(n_steps=50), "hold", seed=0).run(
+        progress=lambda *a: fast.append(a)
+    )
+    assert fast == []  # a run of a fraction of a second reports nothing

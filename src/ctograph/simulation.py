@@ -42,6 +42,8 @@ __all__ = ["BACKENDS", "ControllerOutputError", "Simulation", "Snapshot", "simul
 
 #: Most vertices a target may pass in one step (RV / shortest edge): every step stays finite.
 MAX_CROSSINGS = 1_000_000
+#: How often ``run(progress=...)`` reports, seconds.
+PROGRESS_SECONDS = 0.2
 #: Steps run first, in the calling thread, to time a long ``step`` call.
 PROBE_STEPS = 256
 #: A ``step`` call whose remaining steps would take longer than this (seconds) runs them in a
@@ -213,6 +215,7 @@ class Simulation:
             self._tracks.targets[0] = self._state.target_xy
         self._rng = np.random.default_rng(st.controller_seed)
         self._stop = np.zeros(1, dtype=np.int64)  # set to stop a compiled loop between steps
+        self._progress = None
         self._reset_done = False
         self._wall = 0.0
         self._setup_controller()
@@ -356,8 +359,10 @@ class Simulation:
         worker = threading.Thread(target=work, name="ctograph-run", daemon=True)
         worker.start()
         try:
+            last = time.perf_counter()
             while worker.is_alive():
                 worker.join(0.05)
+                last = self._report(last)
         except BaseException:
             self._stop[0] = 1  # the loop ends after the step it is in
             worker.join()
@@ -418,11 +423,30 @@ class Simulation:
                 self._python_steps(k)
         self._wall += time.perf_counter() - start
 
-    def run(self) -> RunResult:
-        """Run the steps left and return the result."""
+    def run(self, progress=None) -> RunResult:
+        """Run the steps left and return the result.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(steps_done, n_steps)``, called about every 0.2 s while a
+            long run goes on (not at all for a run of a fraction of a second).
+        """
         if not self.done:
-            self.step(self.scenario.n_steps - self.t)
+            self._progress = progress
+            try:
+                self.step(self.scenario.n_steps - self.t)
+            finally:
+                self._progress = None
         return self.result()
+
+    def _report(self, last: float) -> float:
+        """Call the progress callback if 0.2 s have passed since ``last``; the new ``last``."""
+        now = time.perf_counter()
+        if self._progress is not None and now - last >= PROGRESS_SECONDS:
+            self._progress(self.t, self.scenario.n_steps)
+            return now
+        return last
 
     def _external_step(self, destinations) -> None:
         t = self.t
@@ -485,7 +509,9 @@ class Simulation:
             command = functools.partial(_fast(command_nb).call, key)
             physics = functools.partial(_fast(physics_nb).call, key)
             extra = (self._ensure_counter(),)
+        last = time.perf_counter()
         for _ in range(k):
+            last = self._report(last)
             t = int(st.clock[STEP])
             if step_np.is_update_step(t, rules):
                 new = self._plan()
@@ -560,6 +586,7 @@ class Simulation:
         sim._tracks = Tracks(tr.record, tr.observers.copy(), tr.targets.copy())
         sim._rng = copy.deepcopy(snapshot.rng)
         sim._stop = np.zeros(1, dtype=np.int64)
+        sim._progress = None
         sim._reset_done = snapshot.reset_done
         sim._wall = snapshot.wall_seconds
         sim._setup_controller()

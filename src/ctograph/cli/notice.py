@@ -1,4 +1,4 @@
-"""Say so on standard error while numba compiles, with a spinner.
+"""Say so on standard error while numba compiles (with a spinner), and how far a long run is.
 
 A controller's kernels are compiled on its first run on a machine, and loaded
 from the on-disk cache afterwards. Compiling takes seconds; loading a fraction
@@ -13,7 +13,7 @@ import contextlib
 import sys
 import time
 
-__all__ = ["compile_notice"]
+__all__ = ["compile_notice", "run_progress"]
 
 
 class _Notice:
@@ -67,3 +67,36 @@ def compile_notice(label: str, quiet: bool = False):
     finally:
         event.unregister("numba:compile", listener)
         notice.close()
+
+
+@contextlib.contextmanager
+def run_progress(quiet: bool = False):
+    """A ``progress(done, total)`` callback that shows a progress bar on a terminal's stderr.
+
+    Nothing is shown for a run that ends within a second of its first report,
+    nor when stderr is not a terminal (a log file gets no bar) or ``quiet``.
+    """
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(
+        TextColumn("steps"), BarColumn(), TextColumn("{task.completed:,}/{task.total:,}"),
+        TimeRemainingColumn(), transient=True, console=None,
+    )  # fmt: skip
+    state = {"task": None, "since": time.perf_counter()}
+
+    def report(done: int, total: int) -> None:
+        if state["task"] is None:
+            if time.perf_counter() - state["since"] < 1.0:
+                return
+            bar.start()
+            state["task"] = bar.add_task("run", total=total)
+        bar.update(state["task"], completed=done)
+
+    try:
+        yield report
+    finally:
+        if state["task"] is not None:
+            bar.stop()

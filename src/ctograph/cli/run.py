@@ -9,7 +9,7 @@ import typer
 
 from ctograph.atomic import atomic_group, check_writable
 from ctograph.cli.app import app
-from ctograph.cli.notice import compile_notice
+from ctograph.cli.notice import compile_notice, run_progress
 from ctograph.cli.options import (
     CONFIG_OPTION,
     SCENARIO_OPTIONS,
@@ -82,7 +82,8 @@ def run(o) -> None:
         typer.echo(f"graph: {note}", err=True)
     with compile_notice(spec.name, quiet=o.as_json):
         sim.compile()
-    result = sim.run()
+    with run_progress(quiet=o.as_json) as progress:
+        result = sim.run(progress=progress)
     _write_outputs(result, outputs, o.snapshot_step)
     if o.as_json:
         typer.echo(json.dumps(result.to_dict()))
