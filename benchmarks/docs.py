@@ -40,7 +40,7 @@ def machine() -> str:
         f"- memory: {m['memory_gib']} GiB",
         f"- Python {m['python']}, NumPy {m['numpy']}, numba {m['numba']}, SciPy {m['scipy']}",
         f"- {m['platform']}",
-        "- shared: other engineers' jobs ran on the same 2 cores; every table gives the load "
+        "- shared: other jobs ran on the same 2 cores; every table gives the load "
         "average before and after it ran",
     ])  # fmt: skip
 
