@@ -189,20 +189,39 @@ class ForkPool:
         from concurrent.futures import ProcessPoolExecutor
 
         limit_threads()
+        context = multiprocessing.get_context("fork")
+        started = context.Semaphore(0)
         before = set(multiprocessing.active_children())
         self._pool = ProcessPoolExecutor(
             workers,
-            mp_context=multiprocessing.get_context("fork"),
+            mp_context=context,
             initializer=_start_worker,
-            initargs=(os.getpid(),),
+            initargs=(os.getpid(), started),
         )
         try:
             self._futures = [self._pool.submit(task, chunk) for chunk in chunks]
-        finally:  # the first submit forked them all
             self.processes = [p for p in multiprocessing.active_children() if p not in before]
-            if not hasattr(self, "_futures"):
-                self._stop(kill=True)
+            self._wait_started(started)
+        except BaseException:
+            self.processes = [p for p in multiprocessing.active_children() if p not in before]
+            self._stop(kill=True)
+            raise
         self._gen = self._results()
+
+    def _wait_started(self, started) -> None:
+        """Return once every worker runs (so none still holds what a fork closes).
+
+        A worker has run the at-fork hooks (which close the store's lock, see
+        :mod:`ctograph.experiments.lock`) before it signals; waiting for all of
+        them makes "the lock goes with this process" hold from the moment this
+        returns, however late the system schedules a new worker.
+        """
+        waiting = len(self.processes)
+        while waiting:
+            if started.acquire(timeout=0.1):
+                waiting -= 1
+            elif not any(p.is_alive() for p in self.processes):
+                return  # they died at start; the results say how
 
     def __iter__(self) -> Iterator:
         return self._gen
@@ -254,8 +273,8 @@ def _death(pid: int, code: int) -> str:
     return f"worker process {pid} exited with status {code}"
 
 
-def _start_worker(parent_pid: int) -> None:
-    """In a forked worker: leave Ctrl-C to the main process, and die with it."""
+def _start_worker(parent_pid: int, started=None) -> None:
+    """In a forked worker: leave Ctrl-C to the main process, and die with it; then say so."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(Exception):
         import ctypes
@@ -264,6 +283,8 @@ def _start_worker(parent_pid: int) -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent_pid:  # the main process died before prctl
         os._exit(1)
+    if started is not None:
+        started.release()
 
 
 def load_here(load: Callable[[], None], compiling: Callable | None = None) -> None:
