@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ctograph
 from ctograph import targets
@@ -217,20 +219,57 @@ def test_collected_points_and_fixed_goals_match_the_twin(seed):
     head = kernels.head_nb(pts, n)
     r2 = scenario.sensor_range**2
     m, n_blocks = scenario.n_targets, p.steps.shape[0]
-    size = n + m * (m - 1) // 2
-    fixed = []
-    for fn in (kernels.fixed_points_nb, greedy.fixed_points_np):
-        cx, cy = np.full(size, 7.0), np.full(size, 7.0)
-        fixed.append((fn(head, n_blocks, m, True, r2, cx, cy), cx, cy))
-    assert fixed[0][0] == fixed[1][0] > 0
-    assert np.array_equal(fixed[0][1], fixed[1][1]) and np.array_equal(fixed[0][2], fixed[1][2])
-    anchors = []
-    for fn in (kernels.anchors_nb, greedy.anchors_np):
-        first, second = np.full(m * (m + 1) // 2, 7), np.full(m * (m + 1) // 2, 7)
-        anchors.append((fn(ax, ay, m, p.window_blocks[0], True, r2, first, second), first, second))
-    assert anchors[0][0] == anchors[1][0] >= m
+    fixed = [fn(head, n_blocks, m, True, r2)
+             for fn in (kernels.fixed_points_nb, greedy.fixed_points_np)]  # fmt: skip
+    assert fixed[0][0].shape[0] > 0
+    assert np.array_equal(fixed[0][0], fixed[1][0]) and np.array_equal(fixed[0][1], fixed[1][1])
+    anchors = [fn(ax, ay, m, p.window_blocks[0], True, r2)
+               for fn in (kernels.anchors_nb, greedy.anchors_np)]  # fmt: skip
+    assert anchors[0][0].shape[0] >= m
+    assert np.array_equal(anchors[0][0], anchors[1][0])
     assert np.array_equal(anchors[0][1], anchors[1][1])
-    assert np.array_equal(anchors[0][2], anchors[1][2])
+
+
+# ------------------------------------------------------------- close pairs on a grid
+def _close_pairs_brute(x, y, present, reach2):
+    pairs = [(a, b) for a in range(len(x)) for b in range(a + 1, len(x))
+             if present[a] and present[b]
+             and (x[b] - x[a]) ** 2 + (y[b] - y[a]) ** 2 <= reach2]  # fmt: skip
+    return pairs
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 60),
+    st.floats(0.0, 40.0),
+    st.sampled_from([1.0, 50.0, 1e4]),
+    st.integers(0, 2**32 - 1),
+)
+def test_close_pairs_are_every_close_pair_in_order(n, reach, extent, seed):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0, extent, n).round(1)  # rounded: ties and exact reach distances occur
+    y = rng.uniform(0, extent, n).round(1)
+    if n > 3:
+        x[1], y[1] = x[0], y[0]
+        x[2], y[2] = x[0] + reach, y[0]
+    present = rng.random(n) < 0.8
+    a, b = kernels.close_pairs_nb(x, y, present, reach * reach)
+    assert list(zip(a.tolist(), b.tolist(), strict=True)) == _close_pairs_brute(
+        x.tolist(), y.tolist(), present, reach * reach
+    )
+
+
+def test_close_pairs_of_many_items_agree_with_brute_force_on_a_subset():
+    """20,000 items: the pairs among the first 300 are those brute force finds."""
+    m = 20_000
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 150, m)
+    y = rng.uniform(0, 150, m)
+    a, b = kernels.close_pairs_nb(x, y, np.ones(m, bool), 0.05**2)
+    keep = (a < 300) & (b < 300)
+    brute = _close_pairs_brute(x[:300].tolist(), y[:300].tolist(), [True] * 300, 0.05**2)
+    assert list(zip(a[keep].tolist(), b[keep].tolist(), strict=True)) == brute
+    assert a.shape[0] < 10 * m
 
 
 @pytest.mark.parametrize(

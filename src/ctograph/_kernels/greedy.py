@@ -77,6 +77,7 @@ import numpy as np
 
 from ctograph._kernels import inline, jit
 from ctograph._kernels.prediction import default_limits, empty_predicted, predict_states_nb
+from ctograph._kernels.state import TargetState
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
 QUANT = 65536.0
@@ -166,6 +167,8 @@ class Grid(NamedTuple):
     ny: int  #: cells along y
     start: np.ndarray  #: (n_blocks * nx * ny + 1,) int64, bucket offsets into ``order``
     order: np.ndarray  #: (P,) int64, point indices, bucket after bucket
+    x: np.ndarray  #: (P,) float64, the points' x in the order of ``order``, field units
+    y: np.ndarray  #: (P,) float64, their y (read in bucket order: no scattered loads)
 
 
 class Goals(NamedTuple):
@@ -218,7 +221,12 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     steps = params.steps
     weights = params.weights
     max_paths = params.max_paths
-    m = targets.prev.shape[0]
+    xy = graph.xy
+    prev = targets.prev
+    nxt = targets.next
+    offset = targets.offset
+    length = targets.length
+    m = prev.shape[0]
     px = pts.px
     py = pts.py
     pw = pts.pw
@@ -226,20 +234,56 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     pj = pts.pj
     pr = pts.pr
     limits = default_limits(max_paths)
-    pred = empty_predicted(m, max_paths)
-    oxy = pred.xy
-    oprob = pred.prob
-    ocount = pred.count
+    # A target that stays on its edge has one point of probability 1, which
+    # predict_states_nb writes as below (its search root is a leaf); only the targets that
+    # reach a vertex are searched.
+    one = np.int64(math.floor(1.0 * QUANT + 0.5))
+    searched = np.empty(m, dtype=np.int64)
+    row_of = np.empty(m, dtype=np.int64)
     n = 0
     for b in range(steps.shape[0]):
         distance = rules.target_speed * steps[b]
-        predict_states_nb(graph, targets, distance, rules.u_turns, limits, pred)
+        n_searched = 0
         for j in range(m):
+            if offset[j] + distance >= length[j]:
+                row_of[j] = n_searched * max_paths
+                searched[n_searched] = j
+                n_searched += 1
+            else:
+                row_of[j] = -1
+        pred = empty_predicted(n_searched, max_paths)
+        if n_searched > 0:
+            idx = searched[:n_searched]
+            part = TargetState(prev[idx], nxt[idx], offset[idx], length[idx],
+                               targets.decisions[idx])  # fmt: skip
+            predict_states_nb(graph, part, distance, rules.u_turns, limits, pred)
+        oxy = pred.xy
+        oprob = pred.prob
+        ocount = pred.count
+        for j in range(m):
+            if row_of[j] < 0:
+                u = prev[j]
+                v = nxt[j]
+                f = (offset[j] + distance) / length[j]
+                x = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
+                y = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
+                px[n] = x
+                py[n] = y
+                pw[n] = one * weights[b]
+                pb[n] = b
+                pj[n] = j
+                pr[n] = 0
+                n += 1
+                sq = 0.0 + one
+                ax[b * m + j] = (0.0 + one * x) / sq
+                ay[b * m + j] = (0.0 + one * y) / sq
+                continue
+            base = row_of[j]
             sq = 0.0
             sx = 0.0
             sy = 0.0
-            for r in range(ocount[j]):
-                row = j * max_paths + r
+            for r in range(ocount[base // max_paths]):
+                row = base + r
                 q = np.int64(math.floor(oprob[row] * QUANT + 0.5))
                 if q <= 0:
                     continue
@@ -254,8 +298,8 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
                 sx += q * oxy[row, 0]
                 sy += q * oxy[row, 1]
             if sq == 0.0:
-                ax[b * m + j] = oxy[j * max_paths, 0]
-                ay[b * m + j] = oxy[j * max_paths, 1]
+                ax[b * m + j] = oxy[base, 0]
+                ay[b * m + j] = oxy[base, 1]
             else:
                 ax[b * m + j] = sx / sq
                 ay[b * m + j] = sy / sq
@@ -313,20 +357,129 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     for i in range(n_blocks * n_cells):
         start[i + 1] += start[i]
     fill = start[:-1].copy()
+    sorted_x = np.empty(n_points)
+    sorted_y = np.empty(n_points)
     for p in range(n_points):
-        order[fill[keys[p]]] = p
+        i = fill[keys[p]]
+        order[i] = p
+        sorted_x[i] = px[p]
+        sorted_y[i] = py[p]
         fill[keys[p]] += 1
-    return Grid(cell, nx, ny, start, order)
+    return Grid(cell, nx, ny, start, order, sorted_x, sorted_y)
+
+
+#: Most cells a side of the grid that finds close pairs (:func:`close_pairs_nb`).
+PAIR_CELLS = 256
 
 
 @jit
-def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
+def close_pairs_nb(x, y, present, reach2):
+    """Every two present items a < b within ``sqrt(reach2)``, in (a, b) order, on a grid.
+
+    Item b is close to a when ``(x[b] - x[a])**2 + (y[b] - y[a])**2 <= reach2``.
+    The items are bucketed on a uniform grid of cells at least the reach wide
+    (at most ``PAIR_CELLS`` a side, and about 4 items per cell at most), so
+    each item is compared with those of its neighbouring cells only: O(n + pairs)
+    for items spread over the field, and memory O(n + pairs), never O(n^2).
+
+    Parameters
+    ----------
+    x, y : ndarray of shape (n,), float64
+        Positions, field units.
+    present : ndarray of shape (n,), bool
+        Which items take part.
+    reach2 : float
+        Squared reach, field units squared.
+
+    Returns
+    -------
+    first, second : ndarray of shape (n_pairs,), int64
+        The pairs (first[i], second[i]), first < second, sorted by (first, second).
+    """
+    n = x.shape[0]
+    span = math.sqrt(reach2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    n_present = 0
+    x_lo = math.inf
+    y_lo = math.inf
+    x_hi = -math.inf
+    y_hi = -math.inf
+    for i in range(n):
+        if present[i]:
+            n_present += 1
+            x_lo = min(x_lo, x[i])
+            y_lo = min(y_lo, y[i])
+            x_hi = max(x_hi, x[i])
+            y_hi = max(y_hi, y[i])
+    first = np.empty(max(16, n), dtype=np.int64)
+    second = np.empty(max(16, n), dtype=np.int64)
+    if n_present < 2:
+        return first[:0], second[:0]
+    side = min(PAIR_CELLS, 1 + np.int64(math.sqrt(n_present / 4.0)))
+    cell = max(span, max(x_hi - x_lo, y_hi - y_lo) / side)
+    nx = np.int64(math.floor((x_hi - x_lo) / cell)) + 1
+    ny = np.int64(math.floor((y_hi - y_lo) / cell)) + 1
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    key = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if present[i]:
+            cx = min(np.int64(math.floor((x[i] - x_lo) / cell)), nx - 1)
+            cy = min(np.int64(math.floor((y[i] - y_lo) / cell)), ny - 1)
+            key[i] = cy * nx + cx
+            start[key[i] + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n_present, dtype=np.int64)
+    for i in range(n):  # in index order: each cell's items ascending
+        if present[i]:
+            order[fill[key[i]]] = i
+            fill[key[i]] += 1
+    close = np.empty(n_present, dtype=np.int64)
+    n_pairs = 0
+    for a in range(n):
+        if not present[a]:
+            continue
+        x0, x1 = span_nb(x[a] - x_lo, span, cell, nx)
+        y0, y1 = span_nb(y[a] - y_lo, span, cell, ny)
+        n_close = 0
+        for yy in range(y0, y1 + 1):
+            for xx in range(x0, x1 + 1):
+                c = yy * nx + xx
+                for i in range(start[c], start[c + 1]):
+                    b = order[i]
+                    if b <= a:
+                        continue
+                    dx = x[b] - x[a]
+                    dy = y[b] - y[a]
+                    if dx * dx + dy * dy <= reach2:
+                        close[n_close] = b
+                        n_close += 1
+        if n_close == 0:
+            continue
+        close[:n_close].sort()
+        if n_pairs + n_close > first.shape[0]:
+            size = max(2 * first.shape[0], n_pairs + n_close)
+            grown = np.empty(size, dtype=np.int64)
+            grown[:n_pairs] = first[:n_pairs]
+            first = grown
+            grown = np.empty(size, dtype=np.int64)
+            grown[:n_pairs] = second[:n_pairs]
+            second = grown
+        for i in range(n_close):
+            first[n_pairs] = a
+            second[n_pairs] = close[i]
+            n_pairs += 1
+    return first[:n_pairs], second[:n_pairs]
+
+
+@jit
+def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2):
     """Fixed points: each target's top point at the middle block, then pair midpoints.
 
     The middle block is ``n_blocks // 2`` (``CANDIDATE_TIMES``); a target's
     top points are its ranks below ``N_TOP``. With ``pairs``, the midpoints
     join the first (most likely) points, in the middle block, of two targets
-    within 2 SR, pairs (a, b), a < b, in (a, b) order.
+    within 2 SR, pairs (a, b), a < b, in (a, b) order (:func:`close_pairs_nb`).
 
     Parameters
     ----------
@@ -340,13 +493,11 @@ def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
         Whether to add the pair midpoints.
     r2 : float
         SR squared, field units squared.
-    cx, cy : ndarray of shape (>= P + M (M - 1) / 2,), float64
-        Written: the fixed points, field units.
 
     Returns
     -------
-    int
-        C, the number of fixed points written.
+    cx, cy : ndarray of shape (C,), float64
+        The fixed points, field units.
     """
     px = pts.px
     py = pts.py
@@ -355,36 +506,44 @@ def fixed_points_nb(pts, n_blocks, n_targets, pairs, r2, cx, cy):
     pr = pts.pr
     n_points = px.shape[0]
     mid = n_blocks // 2
+    n_top = 0
+    for p in range(n_points):
+        if pr[p] < N_TOP and pb[p] == mid:
+            n_top += 1
+    pa = np.empty(0, dtype=np.int64)
+    pbb = np.empty(0, dtype=np.int64)
+    if pairs:
+        first = np.full(n_targets, -1, dtype=np.int64)
+        for p in range(n_points):
+            if pb[p] == mid and first[pj[p]] < 0:
+                first[pj[p]] = p
+        fx = np.zeros(n_targets)
+        fy = np.zeros(n_targets)
+        present = first >= 0
+        for j in range(n_targets):
+            if present[j]:
+                fx[j] = px[first[j]]
+                fy[j] = py[first[j]]
+        a, b = close_pairs_nb(fx, fy, present, 4.0 * r2)
+        pa = first[a]
+        pbb = first[b]
+    cx = np.empty(n_top + pa.shape[0])
+    cy = np.empty(n_top + pa.shape[0])
     n = 0
     for p in range(n_points):
         if pr[p] < N_TOP and pb[p] == mid:
             cx[n] = px[p]
             cy[n] = py[p]
             n += 1
-    if pairs:
-        first = np.full(n_targets, -1, dtype=np.int64)
-        for p in range(n_points):
-            if pb[p] == mid and first[pj[p]] < 0:
-                first[pj[p]] = p
-        for a in range(n_targets):
-            pa = first[a]
-            if pa < 0:
-                continue
-            for b in range(a + 1, n_targets):
-                pbb = first[b]
-                if pbb < 0:
-                    continue
-                dx = px[pbb] - px[pa]
-                dy = py[pbb] - py[pa]
-                if dx * dx + dy * dy <= 4.0 * r2:
-                    cx[n] = 0.5 * (px[pa] + px[pbb])
-                    cy[n] = 0.5 * (py[pa] + py[pbb])
-                    n += 1
-    return n
+    for i in range(pa.shape[0]):
+        cx[n] = 0.5 * (px[pa[i]] + px[pbb[i]])
+        cy[n] = 0.5 * (py[pa[i]] + py[pbb[i]])
+        n += 1
+    return cx, cy
 
 
 @jit
-def anchors_nb(ax, ay, n_targets, block, pairs, r2, first, second):
+def anchors_nb(ax, ay, n_targets, block, pairs, r2):
     """Anchors: every target, then (``pairs``) every two targets within 2 SR at ``block``.
 
     Parameters
@@ -399,33 +558,30 @@ def anchors_nb(ax, ay, n_targets, block, pairs, r2, first, second):
         Whether to add the pairs.
     r2 : float
         SR squared: a pair's positions are within squared distance ``4 r2``.
-    first, second : ndarray of shape (>= M (M + 1) / 2,), int64
-        Written: the targets of each anchor, the single targets in index order
-        (``second = -1``), then the pairs (a, b), a < b, in (a, b) order.
 
     Returns
     -------
-    int
-        A, the number of anchors.
+    first, second : ndarray of shape (A,), int64
+        The targets of each anchor: the single targets in index order
+        (``second = -1``), then the pairs (a, b), a < b, in (a, b) order
+        (:func:`close_pairs_nb`).
     """
-    n = 0
+    pa = np.empty(0, dtype=np.int64)
+    pbb = np.empty(0, dtype=np.int64)
+    if pairs:
+        base = block * n_targets
+        present = np.ones(n_targets, dtype=np.bool_)
+        pa, pbb = close_pairs_nb(
+            ax[base : base + n_targets], ay[base : base + n_targets], present, 4.0 * r2
+        )
+    first = np.empty(n_targets + pa.shape[0], dtype=np.int64)
+    second = np.empty(n_targets + pa.shape[0], dtype=np.int64)
     for j in range(n_targets):
-        first[n] = j
-        second[n] = -1
-        n += 1
-    if not pairs:
-        return n
-    base = block * n_targets
-    reach = 4.0 * r2
-    for a in range(n_targets):
-        for b in range(a + 1, n_targets):
-            dx = ax[base + b] - ax[base + a]
-            dy = ay[base + b] - ay[base + a]
-            if dx * dx + dy * dy <= reach:
-                first[n] = a
-                second[n] = b
-                n += 1
-    return n
+        first[j] = j
+        second[j] = -1
+    first[n_targets:] = pa
+    second[n_targets:] = pbb
+    return first, second
 
 
 @inline
@@ -523,7 +679,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     Returns
     -------
     mstart : ndarray of shape (n_moves + 1,), int64
-        Offsets of each move's points in ``mpts``.
+        Offsets of each move's points in ``mpts`` (empty for the moves not considered).
     mpts : ndarray, int64
         Indices of the points each move covers (each point at most once per move).
     valid : ndarray of shape (n_moves,), bool
@@ -532,9 +688,13 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         destination is among the observer's ``max_moves`` nearest (then lower
         index).
     bonus : ndarray of shape (n_moves,), int64
-        The quantised ``params.commit`` for the moves whose first destination
-        is within ``KEEP_RADIUS * SR`` of the observer's current destination
-        (it keeps to its plan), else 0.
+        The quantised ``params.commit`` for the considered moves whose first
+        destination is within ``KEEP_RADIUS * SR`` of the observer's current
+        destination (it keeps to its plan), else 0.
+    ostart : ndarray of shape (N + 1,), int64
+        Offsets of each observer's considered moves in ``considered``.
+    considered : ndarray, int64
+        The considered moves, observer after observer, each observer's in column order.
     """
     ax = goals.ax
     ay = goals.ay
@@ -543,13 +703,14 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     cx = goals.cx
     cy = goals.cy
     n_targets = goals.n_targets
-    px = pts.px
-    py = pts.py
+    n_points = pts.px.shape[0]
     cell = grid.cell
     nx = grid.nx
     ny = grid.ny
     start = grid.start
     order = grid.order
+    sorted_x = grid.x
+    sorted_y = grid.y
     travel = params.travel
     speed = params.speed
     period = params.period
@@ -567,126 +728,150 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     width = n_anchor + n_fixed + 2
     n_moves = n_obs * width
     n_windows = window_blocks.shape[0]
+    n_goal = n_anchor + n_fixed
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    n_cells = nx * ny
+    # every goal's destination in each window, shared by all observers (move_goals_nb)
+    goal_x = np.empty((n_goal, n_windows))
+    goal_y = np.empty((n_goal, n_windows))
+    for c in range(n_anchor):
+        a = first[c]
+        a2 = second[c]
+        for w in range(n_windows):
+            i = window_blocks[w] * n_targets
+            if a2 < 0:
+                goal_x[c, w] = ax[i + a]
+                goal_y[c, w] = ay[i + a]
+            else:
+                goal_x[c, w] = 0.5 * (ax[i + a] + ax[i + a2])
+                goal_y[c, w] = 0.5 * (ay[i + a] + ay[i + a2])
+    for c in range(n_fixed):
+        for w in range(n_windows):
+            goal_x[n_anchor + c, w] = cx[c]
+            goal_y[n_anchor + c, w] = cy[c]
+    # which moves are considered: the max_moves nearest goals (a stable ranking by the
+    # squared distance of the first destination), stay, keep
+    limited = 0 < max_moves < n_goal
+    per_observer = (max_moves if limited else n_goal) + 2
+    valid = np.zeros(n_moves, dtype=np.bool_)
+    ostart = np.zeros(n_obs + 1, dtype=np.int64)
+    considered = np.empty(n_obs * per_observer, dtype=np.int64)
+    dist2 = np.empty(n_goal)
+    n_considered = 0
+    for k in range(n_obs):
+        row = k * width
+        if limited:
+            for c in range(n_goal):
+                dx = goal_x[c, 0] - observers[k, 0]
+                dy = goal_y[c, 0] - observers[k, 1]
+                dist2[c] = dx * dx + dy * dy
+            # the max_moves-th smallest distance; below it all, at it the first ones
+            cut = np.partition(dist2, max_moves - 1)[max_moves - 1]
+            at_cut = max_moves
+            for c in range(n_goal):
+                if dist2[c] < cut:
+                    at_cut -= 1
+            for c in range(n_goal):
+                if dist2[c] < cut:
+                    valid[row + c] = True
+                elif dist2[c] == cut and at_cut > 0:
+                    valid[row + c] = True
+                    at_cut -= 1
+        else:
+            for c in range(n_goal):
+                valid[row + c] = True
+        valid[row + n_goal] = True
+        valid[row + n_goal + 1] = True
+        for c in range(width):
+            if valid[row + c]:
+                considered[n_considered] = row + c
+                n_considered += 1
+        ostart[k + 1] = n_considered
     mstart = np.zeros(n_moves + 1, dtype=np.int64)
-    valid = np.ones(n_moves, dtype=np.bool_)
     bonus = np.zeros(n_moves, dtype=np.int64)
-    buf = np.empty(1024, dtype=np.int64)
+    buf = np.empty(max(1024, 2 * n_points), dtype=np.int64)
     gx = np.empty(n_windows)
     gy = np.empty(n_windows)
     qx = np.empty(n_blocks)
     qy = np.empty(n_blocks)
-    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    n_cells = nx * ny
-    n_goal = n_anchor + n_fixed
-    goal_x = np.empty(n_goal)
-    goal_y = np.empty(n_goal)
-    i = window_blocks[0] * n_targets
-    for c in range(n_anchor):
-        goal_x[c] = ax[i + first[c]]
-        goal_y[c] = ay[i + first[c]]
-        if second[c] >= 0:
-            goal_x[c] = 0.5 * (goal_x[c] + ax[i + second[c]])
-            goal_y[c] = 0.5 * (goal_y[c] + ay[i + second[c]])
-    for c in range(n_fixed):
-        goal_x[n_anchor + c] = cx[c]
-        goal_y[n_anchor + c] = cy[c]
-    dist2 = np.empty(n_goal)
     n = 0
-    for k in range(n_obs):
-        # which moves are considered: the max_moves nearest goals, stay, keep
-        if 0 < max_moves < n_goal:
-            for c in range(n_goal):
-                dx = goal_x[c] - observers[k, 0]
-                dy = goal_y[c] - observers[k, 1]
-                dist2[c] = dx * dx + dy * dy
-            nearest = np.argsort(dist2, kind="mergesort")
-            for r in range(max_moves, n_goal):
-                valid[k * width + nearest[r]] = False
-        for c in range(width):
-            mv = k * width + c
-            if valid[mv]:
-                # move_goals_nb, the trajectory and the grid lookup written out: a call
-                # with array arguments costs reference counting on every array
-                if c < n_anchor:
-                    a = first[c]
-                    a2 = second[c]
-                    for w in range(n_windows):
-                        i = window_blocks[w] * n_targets
-                        if a2 < 0:
-                            gx[w] = ax[i + a]
-                            gy[w] = ay[i + a]
-                        else:
-                            gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
-                            gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
-                else:
-                    if c < n_goal:
-                        tx = cx[c - n_anchor]
-                        ty = cy[c - n_anchor]
-                    elif c == n_goal:
-                        tx = observers[k, 0]
-                        ty = observers[k, 1]
-                    else:
-                        tx = destinations[k, 0]
-                        ty = destinations[k, 1]
-                    for w in range(n_windows):
-                        gx[w] = tx
-                        gy[w] = ty
-                dx = gx[0] - destinations[k, 0]
-                dy = gy[0] - destinations[k, 1]
-                if dx * dx + dy * dy <= keep2:
-                    bonus[mv] = commit
-                # where the observer is at each block: window w (steps w P + 1 .. (w + 1) P)
-                # flies straight from where it began toward that window's destination
-                if not travel:
-                    for b in range(n_blocks):
-                        qx[b] = gx[0]
-                        qy[b] = gy[0]
-                else:
-                    sx = observers[k, 0]
-                    sy = observers[k, 1]
-                    w = 0
-                    for b in range(n_blocks):
-                        while steps[b] > (w + 1) * period:
-                            g = min(w, n_windows - 1)
-                            sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
-                            w += 1
-                        g = min(w, n_windows - 1)
-                        qx[b], qy[b] = toward_nb(
-                            sx, sy, gx[g], gy[g], speed * (steps[b] - w * period)
-                        )  # fmt: skip
-                for b in range(n_blocks):
-                    x = qx[b]
-                    y = qy[b]
-                    x0, x1 = span_nb(x, span, cell, nx)
-                    y0, y1 = span_nb(y, span, cell, ny)
-                    for yy in range(y0, y1 + 1):
-                        for xx in range(x0, x1 + 1):
-                            bucket = b * n_cells + yy * nx + xx
-                            for i in range(start[bucket], start[bucket + 1]):
-                                p = order[i]
-                                dx = px[p] - x
-                                dy = py[p] - y
-                                if dx * dx + dy * dy <= r2:
-                                    if n == buf.shape[0]:
-                                        grown = np.empty(2 * n, dtype=np.int64)
-                                        grown[:n] = buf
-                                        buf = grown
-                                    buf[n] = p
-                                    n += 1
-            mstart[mv + 1] = n
-    return mstart, buf[:n], valid, bonus
+    done = 0  # moves whose mstart is written
+    for i_move in range(n_considered):
+        mv = considered[i_move]
+        k = mv // width
+        c = mv - k * width
+        for skipped in range(done, mv):  # moves not considered cover nothing
+            mstart[skipped + 1] = n
+        if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
+            grown = np.empty(max(2 * buf.shape[0], n + n_points), dtype=np.int64)
+            grown[:n] = buf[:n]
+            buf = grown
+        if c < n_goal:
+            for w in range(n_windows):
+                gx[w] = goal_x[c, w]
+                gy[w] = goal_y[c, w]
+        else:
+            src = observers if c == n_goal else destinations
+            for w in range(n_windows):
+                gx[w] = src[k, 0]
+                gy[w] = src[k, 1]
+        dx = gx[0] - destinations[k, 0]
+        dy = gy[0] - destinations[k, 1]
+        if dx * dx + dy * dy <= keep2:
+            bonus[mv] = commit
+        # where the observer is at each block: window w (steps w P + 1 .. (w + 1) P)
+        # flies straight from where it began toward that window's destination
+        if not travel:
+            for b in range(n_blocks):
+                qx[b] = gx[0]
+                qy[b] = gy[0]
+        else:
+            sx = observers[k, 0]
+            sy = observers[k, 1]
+            w = 0
+            for b in range(n_blocks):
+                while steps[b] > (w + 1) * period:
+                    g = min(w, n_windows - 1)
+                    sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
+                    w += 1
+                g = min(w, n_windows - 1)
+                qx[b], qy[b] = toward_nb(
+                    sx, sy, gx[g], gy[g], speed * (steps[b] - w * period)
+                )  # fmt: skip
+        for b in range(n_blocks):
+            x = qx[b]
+            y = qy[b]
+            x0, x1 = span_nb(x, span, cell, nx)
+            y0, y1 = span_nb(y, span, cell, ny)
+            for yy in range(y0, y1 + 1):
+                lo = start[b * n_cells + yy * nx + x0]
+                hi = start[b * n_cells + yy * nx + x1 + 1]
+                for i in range(lo, hi):  # the cells x0 .. x1 of a row are contiguous
+                    dx = sorted_x[i] - x
+                    dy = sorted_y[i] - y
+                    if dx * dx + dy * dy <= r2:
+                        buf[n] = order[i]
+                        n += 1
+        mstart[mv + 1] = n
+        done = mv + 1
+    for skipped in range(done, n_moves):
+        mstart[skipped + 1] = n
+    return mstart, buf[:n], valid, bonus, ostart, considered[:n_considered]
 
 
 @jit
-def greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width, chosen):
+def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
     """Greedy assignment of moves to observers on the expected coverage.
 
     A move's value is its marginal gain, plus its ``bonus`` if that gain is
-    positive. ``chosen[k]`` receives observer k's move column c (or -1: no
-    move gains).
+    positive. Observer k's moves are ``considered[ostart[k]:ostart[k + 1]]``
+    (``k * width + c``, c ascending); ``chosen[k]`` receives its move column
+    c (or -1: no move gains). Each round takes the best move of a not yet
+    served observer, first in (observer, move) order among equals.
     """
-    n_moves = n_obs * width
-    gain = np.zeros(n_moves, dtype=np.int64)
+    n_obs = ostart.shape[0] - 1
+    n_points = pw.shape[0]
+    gain = np.zeros(mstart.shape[0] - 1, dtype=np.int64)
     # inverse index: point -> moves covering it
     istart = np.zeros(n_points + 1, dtype=np.int64)
     for i in range(mpts.shape[0]):
@@ -695,7 +880,8 @@ def greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width, chosen):
         istart[p + 1] += istart[p]
     fill = istart[:-1].copy()
     imoves = np.empty(mpts.shape[0], dtype=np.int64)
-    for mv in range(n_moves):
+    for i_move in range(considered.shape[0]):
+        mv = considered[i_move]
         g = 0
         for i in range(mstart[mv], mstart[mv + 1]):
             p = mpts[i]
@@ -711,9 +897,9 @@ def greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width, chosen):
         for k in range(n_obs):
             if chosen[k] >= 0:
                 continue
-            for c in range(width):
-                mv = k * width + c
-                if not valid[mv] or gain[mv] <= 0:
+            for i_move in range(ostart[k], ostart[k + 1]):
+                mv = considered[i_move]
+                if gain[mv] <= 0:
                     continue
                 value = gain[mv] + bonus[mv]
                 if value > best_gain:
@@ -751,7 +937,7 @@ def add_nb(mstart, mpts, pw, count, mv, step):
 
 @jit
 def local_search_nb(
-    mstart, mpts, valid, bonus, pw, n_points, n_obs, width, n_goal, sweeps, swaps, chosen,
+    mstart, mpts, valid, bonus, pw, width, n_goal, ostart, considered, sweeps, swaps, chosen,
 ):  # fmt: skip
     """Improve ``chosen`` in place; returns the (n_points,) int64 count of chosen moves per point.
 
@@ -761,9 +947,12 @@ def local_search_nb(
     adds. Then up to ``swaps`` sweeps of: for each two observers k1 < k2 whose
     moves both go to shared goals (columns below ``n_goal``), exchange them
     if both exchanged moves are considered and the two add strictly more so
-    (each valued as added after the other observers, k1's first).
+    (each valued as added after the other observers, k1's first). Observer
+    k's considered moves are ``considered[ostart[k]:ostart[k + 1]]``, as
+    returned by :func:`covers_nb`.
     """
-    count = np.zeros(n_points, dtype=np.int64)
+    n_obs = ostart.shape[0] - 1
+    count = np.zeros(pw.shape[0], dtype=np.int64)
     for k in range(n_obs):
         if chosen[k] >= 0:
             add_nb(mstart, mpts, pw, count, k * width + chosen[k], 1)
@@ -778,10 +967,9 @@ def local_search_nb(
                     current += bonus[mv]
             best = chosen[k]
             best_gain = current
-            for c in range(width):
-                mv = k * width + c
-                if not valid[mv]:
-                    continue
+            for i_move in range(ostart[k], ostart[k + 1]):
+                mv = considered[i_move]
+                c = mv - k * width
                 g = 0
                 for i in range(mstart[mv], mstart[mv + 1]):
                     p = mpts[i]
@@ -973,31 +1161,28 @@ def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rule
     n_windows = window_blocks.shape[0]
     sensor_range = rules.sensor_range
     n_obs = observers.shape[0]
-    n_points = pts.px.shape[0]
     pw = pts.pw
     m = n_targets
     r2 = sensor_range * sensor_range
 
     grid = grid_nb(pts, n_blocks, rules.width, rules.height, sensor_range)
-    n_max = n_points + (m * (m - 1)) // 2 if pairs else n_points
-    cx = np.empty(max(1, n_max))
-    cy = np.empty(max(1, n_max))
-    n_fixed = fixed_points_nb(pts, n_blocks, m, pairs, r2, cx, cy)
-    first = np.empty((m * (m + 1)) // 2, dtype=np.int64)
-    second = np.empty((m * (m + 1)) // 2, dtype=np.int64)
-    n_anchor = 0
+    cx, cy = fixed_points_nb(pts, n_blocks, m, pairs, r2)
+    n_fixed = cx.shape[0]
+    first = np.empty(0, dtype=np.int64)
+    second = np.empty(0, dtype=np.int64)
     if params.track:
-        n_anchor = anchors_nb(ax, ay, m, window_blocks[0], pairs, r2, first, second)
-    goals = Goals(ax, ay, m, first[:n_anchor], second[:n_anchor], cx[:n_fixed], cy[:n_fixed])
+        first, second = anchors_nb(ax, ay, m, window_blocks[0], pairs, r2)
+    n_anchor = first.shape[0]
+    goals = Goals(ax, ay, m, first, second, cx, cy)
 
-    mstart, mpts, valid, bonus = covers_nb(
+    mstart, mpts, valid, bonus, ostart, considered = covers_nb(
         observers, destinations, goals, params, pts, grid, sensor_range
     )
     width_moves = n_anchor + n_fixed + 2
     chosen = np.empty(n_obs, dtype=np.int64)
-    greedy_nb(mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, chosen)
+    greedy_nb(mstart, mpts, bonus, pw, width_moves, ostart, considered, chosen)
     count = local_search_nb(
-        mstart, mpts, valid, bonus, pw, n_points, n_obs, width_moves, n_anchor + n_fixed,
+        mstart, mpts, valid, bonus, pw, width_moves, n_anchor + n_fixed, ostart, considered,
         params.local_sweeps, params.swap_sweeps, chosen,
     )  # fmt: skip
 

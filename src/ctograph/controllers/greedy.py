@@ -218,11 +218,12 @@ class GreedyPredictive(CompiledController):
         return max(math.ceil(shortest), automatic)
 
     def memory_bytes(self, scenario) -> int:
-        """Per plan: the predicted points (6 arrays of samples x M x max_paths) and the
-        target pairs (two int64 arrays of M (M + 1) / 2)."""
+        """Per plan: the predicted points (6 arrays of samples x M x max_paths) and the goals
+        (anchors and fixed points, 4 arrays of at least M; close pairs are found on a grid,
+        so there is no M^2 term: their number is that of the pairs actually within 2 SR)."""
         m = scenario.n_targets
         samples = min(self.params["n_samples"], self.horizon(scenario))
-        return 48 * samples * m * self.params["max_paths"] + 8 * m * (m + 1)
+        return 48 * samples * m * self.params["max_paths"] + 32 * m
 
     @staticmethod
     def twin(params, work, call, key, state, graph, rules, out):
@@ -298,7 +299,7 @@ def head_np(pts, n):
     return K.Points(*(a[:n] for a in pts))
 
 
-def fixed_points_np(pts, n_blocks, n_targets, pairs, r2, cx, cy):
+def fixed_points_np(pts, n_blocks, n_targets, pairs, r2):
     """Twin of ``_kernels.greedy.fixed_points_nb``: same arguments, same output."""
     mid = n_blocks // 2
     top = (pts.pr < K.N_TOP) & (pts.pb == mid)
@@ -319,13 +320,10 @@ def fixed_points_np(pts, n_blocks, n_targets, pairs, r2, cx, cy):
         my = 0.5 * (pts.py[pa] + pts.py[pb])
         fixed.append(np.stack([mx, my], axis=1))
     fixed = np.concatenate(fixed)
-    n = fixed.shape[0]
-    cx[:n] = fixed[:, 0]
-    cy[:n] = fixed[:, 1]
-    return n
+    return fixed[:, 0].copy(), fixed[:, 1].copy()
 
 
-def anchors_np(ax, ay, n_targets, block, pairs, r2, first, second):
+def anchors_np(ax, ay, n_targets, block, pairs, r2):
     """Twin of ``_kernels.greedy.anchors_nb``: same arguments, same output."""
     a = np.arange(n_targets)
     b = np.full(n_targets, -1)
@@ -337,10 +335,7 @@ def anchors_np(ax, ay, n_targets, block, pairs, r2, first, second):
         close = dx * dx + dy * dy <= 4.0 * r2  # [a, b], as the kernel computes it
         pa, pb = np.nonzero(np.triu(close, 1))
         a, b = np.concatenate([a, pa]), np.concatenate([b, pb])
-    n = a.shape[0]
-    first[:n] = a
-    second[:n] = b
-    return n
+    return a.astype(np.int64), b.astype(np.int64)
 
 
 def toward_np(origin, goal, travelled):
@@ -530,17 +525,13 @@ def plan_points_np(params, observers, destinations, pts, ax, ay, n_targets, rule
     n, m = observers.shape[0], n_targets
     sensor_range = rules.sensor_range
     r2 = sensor_range * sensor_range
-    n_points = pts.px.shape[0]
 
-    n_max = n_points + (m * (m - 1)) // 2 if params.pairs else n_points
-    cx, cy = np.empty(max(1, n_max)), np.empty(max(1, n_max))
-    n_fixed = fixed_points_np(pts, n_blocks, m, params.pairs, r2, cx, cy)
-    first = np.empty((m * (m + 1)) // 2, np.int64)
-    second = np.empty((m * (m + 1)) // 2, np.int64)
-    n_anchor = 0
+    cx, cy = fixed_points_np(pts, n_blocks, m, params.pairs, r2)
+    first, second = np.empty(0, np.int64), np.empty(0, np.int64)
     if params.track:
-        n_anchor = anchors_np(ax, ay, m, window_blocks[0], params.pairs, r2, first, second)
-    goals = K.Goals(ax, ay, m, first[:n_anchor], second[:n_anchor], cx[:n_fixed], cy[:n_fixed])
+        first, second = anchors_np(ax, ay, m, window_blocks[0], params.pairs, r2)
+    n_anchor, n_fixed = first.shape[0], cx.shape[0]
+    goals = K.Goals(ax, ay, m, first, second, cx, cy)
     fixed = np.stack([goals.cx, goals.cy], axis=1)
     moves = move_goals_np(observers, destinations, goals, window_blocks)
     n_goal = n_anchor + n_fixed
