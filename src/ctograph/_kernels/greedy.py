@@ -596,6 +596,18 @@ def toward_nb(ox, oy, tx, ty, travelled):
     return ox + dx * f, oy + dy * f
 
 
+@inline
+def toward_arrived_nb(ox, oy, tx, ty, travelled):
+    """:func:`toward_nb`, and whether it got there (then the point is exactly (tx, ty))."""
+    dx = tx - ox
+    dy = ty - oy
+    d = math.sqrt(dx * dx + dy * dy)
+    if travelled >= d:
+        return tx, ty, True
+    f = travelled / d
+    return ox + dx * f, oy + dy * f, False
+
+
 @jit
 def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     """Per-window destinations of move c of observer k.
@@ -794,6 +806,12 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     gy = np.empty(n_windows)
     qx = np.empty(n_blocks)
     qy = np.empty(n_blocks)
+    there = np.empty(n_blocks, dtype=np.bool_)
+    # the points of each (goal, block) looked up at the goal's own place, in ``memo``
+    memo_start = np.full(n_goal * n_blocks, -1, dtype=np.int64)
+    memo_end = np.empty(n_goal * n_blocks, dtype=np.int64)
+    memo = np.empty(max(1024, n_points), dtype=np.int64)
+    n_memo = 0
     n = 0
     done = 0  # moves whose mstart is written
     for i_move in range(n_considered):
@@ -825,6 +843,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             for b in range(n_blocks):
                 qx[b] = gx[0]
                 qy[b] = gy[0]
+                there[b] = True
         else:
             sx = observers[k, 0]
             sy = observers[k, 1]
@@ -835,10 +854,21 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                     sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
                     w += 1
                 g = min(w, n_windows - 1)
-                qx[b], qy[b] = toward_nb(
+                qx[b], qy[b], there[b] = toward_arrived_nb(
                     sx, sy, gx[g], gy[g], speed * (steps[b] - w * period)
                 )  # fmt: skip
         for b in range(n_blocks):
+            shared = c < n_goal and there[b]
+            if shared:
+                # at goal c's own place of block b, which depends on (c, b) only: the
+                # points there were looked up by an earlier observer, or are now
+                key = c * n_blocks + b
+                if memo_start[key] >= 0:
+                    for i in range(memo_start[key], memo_end[key]):
+                        buf[n] = memo[i]
+                        n += 1
+                    continue
+            first_point = n
             x = qx[b]
             y = qy[b]
             x0, x1 = span_nb(x, span, cell, nx)
@@ -852,6 +882,17 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                     if dx * dx + dy * dy <= r2:
                         buf[n] = order[i]
                         n += 1
+            if shared:
+                found = n - first_point
+                if n_memo + found > memo.shape[0]:
+                    grown = np.empty(max(2 * memo.shape[0], n_memo + found), dtype=np.int64)
+                    grown[:n_memo] = memo[:n_memo]
+                    memo = grown
+                memo_start[key] = n_memo
+                for i in range(first_point, n):
+                    memo[n_memo] = buf[i]
+                    n_memo += 1
+                memo_end[key] = n_memo
         mstart[mv + 1] = n
         done = mv + 1
     for skipped in range(done, n_moves):
