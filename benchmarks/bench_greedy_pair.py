@@ -22,12 +22,17 @@ rounds. Per-plan latency is ``bench_plan.py``'s.
 Usage::
 
     python benchmarks/bench_greedy_pair.py [--base db9c173] [--rounds 20] [--seeds 10]
+    python benchmarks/bench_greedy_pair.py --set n_observers=100 --set n_targets=1000 \
+        --set n_vertices=5000 --set n_steps=100 --rounds 3 --seeds 2 --name greedy_pair_large
+
+``--set KEY=VALUE`` changes the base configuration (values read as JSON, else as text).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import re
 import subprocess
 import sys
@@ -84,13 +89,23 @@ def main(argv=None) -> dict:
     p.add_argument("--base", default=BASE, help="git revision to compare with")
     p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--seeds", type=int, default=10, help="seeds per round")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a change to the base configuration (repeatable)")  # fmt: skip
+    p.add_argument("--name", default="greedy_pair", help="name of the result file")
     args = p.parse_args(argv)
+    changes = {}
+    for item in args.set:
+        key, _, text = item.partition("=")
+        try:
+            changes[key] = json.loads(text)
+        except json.JSONDecodeError:
+            changes[key] = text
     started, load_before = time.time(), _common.load()
     with tempfile.TemporaryDirectory(prefix="greedy-base-") as tmp:
         sys.path.insert(0, tmp)
         base_name = base_package(args.base, Path(tmp))
         sides = {"base": _modules(base_name), "ours": _modules("ctograph")}
-        scenario = {k: m["package"].Scenario() for k, m in sides.items()}
+        scenario = {k: m["package"].Scenario(**changes) for k, m in sides.items()}
         seeds = list(range(args.seeds))
         worlds = {k: [m["world"].World.build(scenario[k], s) for s in seeds]
                   for k, m in sides.items()}  # fmt: skip
@@ -127,6 +142,7 @@ def main(argv=None) -> dict:
         "base_revision": _common.describe_source(args.base),
         "ours_revision": _common.describe_source("."),
         "scenario": scenario["ours"].to_dict(),
+        "changes": changes,
         "rounds": args.rounds,
         "seeds_per_round": args.seeds,
         "bit_identical_runs": int(args.rounds * args.seeds),
@@ -145,7 +161,7 @@ def main(argv=None) -> dict:
     print(f"speed-up per run (base / ours): wall {s['median']:.2f}x "
           f"[{s['p2_5']:.2f}, {s['p97_5']:.2f}], CPU {c['median']:.2f}x "
           f"[{c['p2_5']:.2f}, {c['p97_5']:.2f}]")  # fmt: skip
-    _common.write("greedy_pair", data, started, load_before)
+    _common.write(args.name, data, started, load_before)
     return data
 
 

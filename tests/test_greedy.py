@@ -240,7 +240,7 @@ def _close_pairs_brute(x, y, present, reach2):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.integers(0, 60),
+    st.integers(0, 200),
     st.floats(0.0, 40.0),
     st.sampled_from([1.0, 50.0, 1e4]),
     st.integers(0, 2**32 - 1),

@@ -38,12 +38,15 @@ Steps of one call:
    set. Every score is an integer sum from here on, so it does not depend on
    the order of summation and the NumPy twin agrees exactly. A target's
    anchor position at block b is the centroid of its points weighted by
-   probability (its most likely point if none has weight).
+   probability (its most likely point if none has weight). A target that stays
+   on its edge over the distance has one point of probability 1, written
+   directly; only the targets that reach a vertex are searched.
 2. **Goals** (a :class:`Goals` record). Anchors: every target and, with
    ``pairs``, two targets whose anchor positions in the first window are
    within 2 SR. Fixed points: every target's most likely point at the middle
    block and, with ``pairs``, the midpoints of the most likely middle-block
-   points of two targets within 2 SR.
+   points of two targets within 2 SR. Close pairs are found on a grid
+   (:func:`close_pairs_nb`): work and memory O(M + pairs), never O(M^2).
 3. **Moves.** Per observer, the tracking and fixed-point moves whose first
    destination is among the ``max_moves`` nearest (0 = all), then stay and
    keep. A move that keeps (its first destination within ``KEEP_RADIUS * SR``
@@ -52,7 +55,9 @@ Steps of one call:
 4. **Cover lists.** For each move, the predicted points within SR of the
    observer at each block (``travel``: where the flight has got to; else as
    if it were at the first destination at once), found on a uniform
-   :class:`Grid`.
+   :class:`Grid`, for the considered moves only. Where an observer is at a
+   goal's own place of a block (it has arrived), the points there are looked
+   up once per (goal, block) and shared by every observer that is there.
 5. **Greedy.** Repeatedly give a not yet served observer the move of largest
    marginal gain (first in (observer, move) order among equals), until all
    have one or none gains. Gains are kept exact through an inverse index.
@@ -370,6 +375,8 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
 
 #: Most cells a side of the grid that finds close pairs (:func:`close_pairs_nb`).
 PAIR_CELLS = 256
+#: Up to this many items, :func:`close_pairs_nb` compares every pair instead.
+PAIR_BRUTE = 64
 
 
 @jit
@@ -377,7 +384,8 @@ def close_pairs_nb(x, y, present, reach2):
     """Every two present items a < b within ``sqrt(reach2)``, in (a, b) order, on a grid.
 
     Item b is close to a when ``(x[b] - x[a])**2 + (y[b] - y[a])**2 <= reach2``.
-    The items are bucketed on a uniform grid of cells at least the reach wide
+    Up to ``PAIR_BRUTE`` items every pair is compared; beyond, the items are
+    bucketed on a uniform grid of cells at least the reach wide
     (at most ``PAIR_CELLS`` a side, and about 4 items per cell at most), so
     each item is compared with those of its neighbouring cells only: O(n + pairs)
     for items spread over the field, and memory O(n + pairs), never O(n^2).
@@ -410,10 +418,28 @@ def close_pairs_nb(x, y, present, reach2):
             y_lo = min(y_lo, y[i])
             x_hi = max(x_hi, x[i])
             y_hi = max(y_hi, y[i])
-    first = np.empty(max(16, n), dtype=np.int64)
-    second = np.empty(max(16, n), dtype=np.int64)
+    first = np.empty(max(64, 4 * n), dtype=np.int64)
+    second = np.empty(max(64, 4 * n), dtype=np.int64)
     if n_present < 2:
         return first[:0], second[:0]
+    n_pairs = 0
+    if n_present <= PAIR_BRUTE:  # few items: every pair, in (a, b) order, costs less than a grid
+        for a in range(n):
+            if not present[a]:
+                continue
+            for b in range(a + 1, n):
+                if not present[b]:
+                    continue
+                dx = x[b] - x[a]
+                dy = y[b] - y[a]
+                if dx * dx + dy * dy <= reach2:
+                    if n_pairs == first.shape[0]:
+                        first = np.concatenate((first, np.empty_like(first)))
+                        second = np.concatenate((second, np.empty_like(second)))
+                    first[n_pairs] = a
+                    second[n_pairs] = b
+                    n_pairs += 1
+        return first[:n_pairs], second[:n_pairs]
     side = min(PAIR_CELLS, 1 + np.int64(math.sqrt(n_present / 4.0)))
     cell = max(span, max(x_hi - x_lo, y_hi - y_lo) / side)
     nx = np.int64(math.floor((x_hi - x_lo) / cell)) + 1
@@ -435,7 +461,6 @@ def close_pairs_nb(x, y, present, reach2):
             order[fill[key[i]]] = i
             fill[key[i]] += 1
     close = np.empty(n_present, dtype=np.int64)
-    n_pairs = 0
     for a in range(n):
         if not present[a]:
             continue
@@ -848,7 +873,15 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             sx = observers[k, 0]
             sy = observers[k, 1]
             w = 0
+            constant = c >= n_anchor  # the same destination in every window
             for b in range(n_blocks):
+                if constant and b > 0 and there[b - 1]:
+                    # arrived at a fixed destination: it stays there (toward_nb from the
+                    # destination to itself returns it exactly)
+                    qx[b] = gx[0]
+                    qy[b] = gy[0]
+                    there[b] = True
+                    continue
                 while steps[b] > (w + 1) * period:
                     g = min(w, n_windows - 1)
                     sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
@@ -879,9 +912,10 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                 for i in range(lo, hi):  # the cells x0 .. x1 of a row are contiguous
                     dx = sorted_x[i] - x
                     dy = sorted_y[i] - y
-                    if dx * dx + dy * dy <= r2:
-                        buf[n] = order[i]
-                        n += 1
+                    # written always, kept if within SR: no branch to mispredict (``buf``
+                    # has room for every point after n)
+                    buf[n] = order[i]
+                    n += np.int64(dx * dx + dy * dy <= r2)
             if shared:
                 found = n - first_point
                 if n_memo + found > memo.shape[0]:
@@ -1014,8 +1048,7 @@ def local_search_nb(
                 g = 0
                 for i in range(mstart[mv], mstart[mv + 1]):
                     p = mpts[i]
-                    if count[p] == 0:
-                        g += pw[p]
+                    g += pw[p] * np.int64(count[p] == 0)  # branch-free: unpredictable
                 if g > 0:
                     g += bonus[mv]
                 if g > best_gain:
