@@ -1,11 +1,11 @@
 """How fast Ctrl-C stops a long compiled run: SIGINT to exit, in wall and CPU time.
 
+The kernels are compiled first (so SIGINT hits the run, not the compiler).
 Each trial starts ``ctograph run`` on a world big enough to take about a
 minute (``hold``, 100,000 targets, 100,000 steps), waits until the run itself
-burns CPU (compilation and the first steps done), sends SIGINT, and times the
-exit. The command is expected to exit with status 130 and the line
-``ctograph: interrupted``; a trial that does not is reported as failed, not
-dropped.
+burns CPU, sends SIGINT, and times the exit. The command is expected to exit
+with status 130 and the line ``ctograph: interrupted``; a trial that does not
+is reported as failed, not dropped.
 
 Usage::
 
@@ -65,6 +65,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     _common.setup_env()
     started, load_before = time.time(), _common.load()
+    warm = [sys.executable, *COMMAND[:-1], "10"]  # compile once, so the trials interrupt runs
+    subprocess.run(warm, check=True, capture_output=True, env=_common.subprocess_env())
     trials = [trial(args.busy) for _ in range(args.trials)]
     for t in trials:
         print(f"exit after SIGINT: {t['exit_seconds'] * 1e3:7.1f} ms  status {t['status']}")

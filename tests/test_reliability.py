@@ -73,6 +73,24 @@ def test_ctrl_c_stops_a_long_compiled_run_instead_of_finishing_it(tmp_path):
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 
+def test_ctrl_c_while_compiling_exits_130_without_a_traceback(tmp_path):
+    # numba turns a KeyboardInterrupt inside its compiler into an unrelated RuntimeError
+    cache, work = tmp_path / "cache", tmp_path / "work"
+    work.mkdir()
+    cmd = [sys.executable, "-m", "ctograph", "run", "-a", "hold", "--steps", "10"]
+    env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin", "NUMBA_CACHE_DIR": str(cache)}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         cwd=work)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and p.poll() is None and _cpu_seconds(p.pid) < 3.0:
+        time.sleep(0.05)  # imports take about a second of CPU; compiling takes several more
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and err.splitlines()[-1].startswith("ctograph: interrupted")
+    assert list(work.iterdir()) == []
+
+
 def _cpu_seconds(pid: int) -> float:
     try:
         fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()

@@ -1,5 +1,3 @@
-import sys
+from ctograph.cli import console
 
-from ctograph.cli import main
-
-sys.exit(main())
+console()

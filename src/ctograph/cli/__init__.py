@@ -1,12 +1,13 @@
 """The command line: ``ctograph run | controllers | sweep | table1 | results | bound``.
 
 ``app`` is the typer app (:mod:`ctograph.cli.app`); each command module adds
-its commands to it on import. ``main`` is the entry point.
+its commands to it on import. ``main`` runs a command and returns its status; ``console`` is the
+``ctograph`` command itself.
 """
 
 from ctograph.cli import experiments, run  # noqa: F401  (register their commands)
-from ctograph.cli.app import app, main
+from ctograph.cli.app import app, console, main
 
 experiments.register(app)
 
-__all__ = ["app", "main"]
+__all__ = ["app", "console", "main"]

@@ -7,6 +7,8 @@ status 130 and says so.
 
 from __future__ import annotations
 
+import sys
+
 import typer
 
 from ctograph import __version__
@@ -17,7 +19,7 @@ try:  # typer >= 0.26 vendors click
 except ImportError:  # pragma: no cover - older typer on real click
     from click import exceptions as _click_errors
 
-__all__ = ["app", "main", "one_line"]
+__all__ = ["app", "console", "main", "one_line"]
 
 app = typer.Typer(
     name="ctograph",
@@ -51,6 +53,24 @@ def _root(
 def one_line(message) -> str:
     """A message on one line (runs of white space, newlines included, become one space)."""
     return " ".join(str(message).split())
+
+
+def console() -> None:
+    """The ``ctograph`` command: :func:`main`, then exit with its status.
+
+    After Ctrl-C the process ends at once (``os._exit``), skipping the
+    interpreter's teardown of numba, LLVM and the other loaded libraries, which
+    takes about a second (several on a loaded machine) and has nothing left to
+    do: every output is written whole or not at all before :func:`main` returns.
+    """
+    import os
+
+    status = main()
+    if status == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -5,12 +5,20 @@ from the on-disk cache afterwards. Compiling takes seconds; loading a fraction
 of one. :func:`compile_notice` listens to numba's compile events and shows
 "compiling kernels for NAME, once ..." from the moment a compilation starts
 (loading from the cache raises no such event, so then nothing is shown).
+
+Ctrl-C while numba compiles ends the command at once (status 130): numba turns
+a KeyboardInterrupt inside its compiler into an unrelated error (or loses it),
+and a compilation leaves nothing of ours half-written (numba writes each cache
+file whole, through a temporary file).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
 import sys
+import threading
 import time
 
 __all__ = ["compile_notice", "run_progress"]
@@ -22,8 +30,11 @@ class _Notice:
         self.quiet = quiet
         self.status = None
         self.started = None
+        self.depth = 0  # numba's compile events nest
+        self.previous_handler = signal.default_int_handler
 
     def on_start(self, event) -> None:
+        self.depth += 1
         if self.started is not None:
             return
         self.started = time.perf_counter()
@@ -37,6 +48,24 @@ class _Notice:
             self.status.start()
         else:
             print(text, file=sys.stderr, flush=True)
+
+    def on_end(self, event) -> None:
+        self.depth = max(self.depth - 1, 0)
+
+    def interrupt(self, signum, frame) -> None:
+        """SIGINT: while compiling, exit now with 130; otherwise KeyboardInterrupt as usual."""
+        if self.depth == 0:
+            handler = self.previous_handler
+            if callable(handler):
+                handler(signum, frame)
+            elif handler != signal.SIG_IGN:
+                signal.default_int_handler(signum, frame)
+            return
+        if self.status is not None:
+            self.status.stop()
+        print("ctograph: interrupted (while compiling kernels; nothing was written)",
+              file=sys.stderr, flush=True)  # fmt: skip
+        os._exit(130)
 
     def close(self) -> None:
         if self.status is not None:
@@ -58,13 +87,18 @@ def compile_notice(label: str, quiet: bool = False):
             notice.on_start(ev)
 
         def on_end(self, ev):
-            pass
+            notice.on_end(ev)
 
     listener = Listener()
     event.register("numba:compile", listener)
+    main_thread = threading.current_thread() is threading.main_thread()
+    if main_thread:
+        notice.previous_handler = signal.signal(signal.SIGINT, notice.interrupt)
     try:
         yield notice
     finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, notice.previous_handler)
         event.unregister("numba:compile", listener)
         notice.close()
 
