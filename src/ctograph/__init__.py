@@ -3,7 +3,8 @@
 A team of observers (free 2-D motion, sensor radius ``sensor_range``) keeps as
 many targets in view as possible while the targets drive along a road graph.
 ``ctograph.simulate(scenario, controller="hchp", seed=0)`` runs one simulation;
-``ctograph.Simulation`` runs one step by step. The model is docs/model.md.
+``ctograph.Simulation`` runs one step by step; ``ctograph.load_run(path)`` reads a
+saved run back. The model is docs/model.md.
 """
 
 __version__ = "0.2.0"
@@ -13,6 +14,7 @@ __all__ = [
     "ControllerSpec",
     "Scenario",
     "Simulation",
+    "load_run",
     "simulate",
     "__version__",
 ]
@@ -23,6 +25,7 @@ _LAZY = {
     "ControllerSpec": "ctograph.controllers",
     "Simulation": "ctograph.simulation",
     "simulate": "ctograph.simulation",
+    "load_run": "ctograph.trace",
 }
 
 

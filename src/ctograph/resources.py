@@ -64,7 +64,9 @@ def run_bytes(scenario, controller, record: bool = False) -> dict[str, int]:
     controller : Controller
         The instance that will run (its ``memory_bytes(scenario)``, if it has one).
     record : bool
-        Whether the trajectories are kept: (T + 1) x (N + M) positions.
+        Whether the run is recorded: (T + 1) rows of positions and destinations
+        (16 bytes each per observer), and of positions, edge and observer count
+        (28 bytes per target).
     """
     s = scenario
     n, m, t = s.n_observers, s.n_targets, s.n_steps
@@ -73,7 +75,7 @@ def run_bytes(scenario, controller, record: bool = False) -> dict[str, int]:
         "per-step counts": 8 * t,
     }
     if record:
-        parts["trajectories"] = 16 * (t + 1) * (n + m)
+        parts["trajectories"] = (t + 1) * (32 * n + 28 * m)
     memory = getattr(controller, "memory_bytes", None)
     if memory is not None:
         parts["controller scratch"] = int(memory(s))

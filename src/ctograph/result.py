@@ -41,6 +41,14 @@ class RunResult:
         Observer positions, index 0 the start and t+1 after step t (when recorded).
     targets : ndarray of shape (T+1, M, 2) or None
         Target positions, same indexing (when recorded).
+    destinations : ndarray of shape (T+1, N, 2) or None
+        The destinations the observers hold, same indexing: row t+1 is where each
+        was heading during step t (row 0: their start, model §3), field units.
+    observed : ndarray of shape (T+1, M), int32, or None
+        Number of observers within SR of each target, same indexing; a target is
+        observed when it is > 0, and ``counts[t] == (observed[t + 1] > 0).sum()``.
+    target_edges : ndarray of shape (T+1, M, 2), int32, or None
+        Each target's edge as (from-vertex u, to-vertex v), same indexing (model §2).
     """
 
     scenario: Any
@@ -56,6 +64,14 @@ class RunResult:
     graph: Any
     observers: np.ndarray | None = None
     targets: np.ndarray | None = None
+    destinations: np.ndarray | None = None
+    observed: np.ndarray | None = None
+    target_edges: np.ndarray | None = None
+
+    @property
+    def recorded(self) -> bool:
+        """Whether the run kept its trajectories (``record=True``)."""
+        return self.observers is not None and self.targets is not None
 
     @property
     def algorithm(self) -> str:

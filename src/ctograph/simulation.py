@@ -28,7 +28,17 @@ import numpy as np
 from ctograph import __version__, metric
 from ctograph import step as step_np
 from ctograph._kernels.fastcall import FastCall, layout
-from ctograph._kernels.state import COMMANDS, STEP, Keys, State, TargetState, Tracks, new_work
+from ctograph._kernels.record import record_np
+from ctograph._kernels.state import (
+    COMMANDS,
+    STEP,
+    Keys,
+    State,
+    TargetState,
+    Tracks,
+    new_tracks,
+    new_work,
+)
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import Controller, ControllerSpec, StateView
@@ -143,7 +153,8 @@ class Simulation:
     backend : {"compiled", "numba", "numpy"}, default "compiled"
         See :data:`BACKENDS`; every backend gives the same numbers.
     record : bool, default False
-        Keep the (T+1, N, 2) and (T+1, M, 2) trajectories for the result.
+        Keep, for the result, each step's positions, destinations, target edges and
+        which targets were observed (:class:`RunResult`'s optional arrays).
     world : World, optional
         A prebuilt ``World.build(scenario, seed)`` to reuse.
 
@@ -205,12 +216,9 @@ class Simulation:
             np.zeros(2, dtype=np.int64),
         )
         self._counts = np.zeros(s.n_steps, dtype=np.int64)
-        n, m = s.n_observers, s.n_targets
-        rows = s.n_steps + 1 if record else 1
-        self._tracks = Tracks(bool(record), np.zeros((rows, n, 2)), np.zeros((rows, m, 2)))
+        self._tracks = new_tracks(record, s.n_steps, s.n_observers, s.n_targets)
         if record:
-            self._tracks.observers[0] = self._state.observers
-            self._tracks.targets[0] = self._state.target_xy
+            record_np(self._tracks, 0, self._state, self._rules.sensor_range)
         self._rng = np.random.default_rng(st.controller_seed)
         self._stop = np.zeros(1, dtype=np.int64)  # set to stop a compiled loop between steps
         self._reset_done = False
@@ -447,9 +455,16 @@ class Simulation:
             )  # fmt: skip
 
     def _record(self, t: int) -> None:
-        if self._tracks.record:
-            self._tracks.observers[t + 1] = self._state.observers
-            self._tracks.targets[t + 1] = self._state.target_xy
+        """Row t + 1 of the tracks after step t, by the backend's own kernel (if recording)."""
+        if not self._tracks.record:
+            return
+        args = (self._tracks, t + 1, self._state, self._rules.sensor_range)
+        if self._engine == "numpy":
+            record_np(*args)
+        else:
+            from ctograph._kernels.record import record_nb
+
+            _fast(record_nb).call((), *args)  # arguments all built by this class: one layout
 
     def _plan(self) -> np.ndarray:
         """The controller's plan for the current (update) step, checked."""
@@ -519,6 +534,9 @@ class Simulation:
             graph=self.world.graph,
             observers=tracks.observers.copy() if tracks.record else None,
             targets=tracks.targets.copy() if tracks.record else None,
+            destinations=tracks.destinations.copy() if tracks.record else None,
+            observed=tracks.observed.copy() if tracks.record else None,
+            target_edges=tracks.edges.copy() if tracks.record else None,
         )
 
     # ---------------------------------------------------------------- branching
@@ -530,9 +548,7 @@ class Simulation:
             backend=self.backend,
             state=self._state.copy(),
             counts=self._counts.copy(),
-            tracks=Tracks(
-                self._tracks.record, self._tracks.observers.copy(), self._tracks.targets.copy()
-            ),  # fmt: skip
+            tracks=self._tracks.copy(),
             controller=copy.deepcopy(self.controller),
             rng=copy.deepcopy(self._rng),
             reset_done=self._reset_done,
@@ -556,8 +572,7 @@ class Simulation:
         )
         sim._state = snapshot.state.copy()
         sim._counts = snapshot.counts.copy()
-        tr = snapshot.tracks
-        sim._tracks = Tracks(tr.record, tr.observers.copy(), tr.targets.copy())
+        sim._tracks = snapshot.tracks.copy()
         sim._rng = copy.deepcopy(snapshot.rng)
         sim._stop = np.zeros(1, dtype=np.int64)
         sim._reset_done = snapshot.reset_done
@@ -593,7 +608,8 @@ def simulate(
     seed : int, default 0
         Fixes the graph, the start, the target trajectories and all draws.
     record : bool, default False
-        Keep the (T+1, N, 2) and (T+1, M, 2) trajectories in the result.
+        Keep each step's positions, destinations, target edges and which targets
+        were observed in the result.
     backend : {"compiled", "numba", "numpy"}, default "compiled"
         See :data:`BACKENDS`; with a compiled controller, ``compiled`` runs
         the T steps as one compiled call.

@@ -20,6 +20,7 @@ from ctograph._kernels.coverage import count_with_nb, counter_nb
 from ctograph._kernels.observers import clip_nb, move_nb
 from ctograph._kernels.planner import plan
 from ctograph._kernels.random import uniform_nb
+from ctograph._kernels.record import record_nb
 from ctograph._kernels.state import COMMANDS, STEP
 from ctograph._kernels.targets import advance_positions_nb
 
@@ -63,8 +64,7 @@ def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks,
     """Run ``n_steps`` steps from ``state`` (updated in place) with the planner of ``params``.
 
     ``counts[t]`` receives count_t for each step t run; with ``tracks.record``,
-    ``tracks.observers[t + 1]`` and ``tracks.targets[t + 1]`` the positions
-    after step t. Scratch beyond ``work`` is O(N + M), allocated once per call.
+    row t + 1 of the tracks the state after step t (:func:`record_nb`). Scratch beyond ``work`` is O(N + M), allocated once per call.
     Before each step the loop reads ``stop[0]`` (int64) and returns early if it
     is not 0: another thread can stop a long run between two steps.
     """
@@ -84,8 +84,7 @@ def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks,
             command_nb(new, state.destinations, t, rules, keys.losses)
         counts[t] = physics_nb(state, graph, rules, keys.branches, counter)
         if tracks.record:
-            tracks.observers[t + 1] = state.observers
-            tracks.targets[t + 1] = state.target_xy
+            record_nb(tracks, t + 1, state, rules.sensor_range)
 
 
 #: The run loop, cached on disk; for the planners of this package.
@@ -112,5 +111,4 @@ def command_step_nb(new, state, graph, rules, keys, counts, tracks):
     command_nb(new, state.destinations, t, rules, keys.losses)
     counts[t] = physics_nb(state, graph, rules, keys.branches, counter)
     if tracks.record:
-        tracks.observers[t + 1] = state.observers
-        tracks.targets[t + 1] = state.target_xy
+        record_nb(tracks, t + 1, state, rules.sensor_range)

@@ -101,11 +101,36 @@ class Work(NamedTuple):
 
 
 class Tracks(NamedTuple):
-    """Where a recording run writes the trajectories (index 0 the start, t+1 after step t)."""
+    """Where a recording run writes what it saw (row 0 the start, row t+1 after step t).
+
+    Written only when ``record`` is true (:mod:`ctograph._kernels.record`); an
+    unrecorded run holds one-row placeholders and never touches them.
+    """
 
     record: bool  #: whether to write at all
-    observers: np.ndarray  #: (T+1, N, 2) float64, or a (1, N, 2) placeholder
-    targets: np.ndarray  #: (T+1, M, 2) float64, or a (1, M, 2) placeholder
+    observers: np.ndarray  #: (T+1, N, 2) float64, observer positions, field units
+    targets: np.ndarray  #: (T+1, M, 2) float64, target positions, field units
+    destinations: np.ndarray  #: (T+1, N, 2) float64, the destinations the observers hold
+    observed: np.ndarray  #: (T+1, M) int32, observers within SR of each target (0: unobserved)
+    edges: np.ndarray  #: (T+1, M, 2) int32, each target's edge (from-vertex u, to-vertex v)
+
+    def copy(self) -> "Tracks":
+        """A deep copy (every array copied)."""
+        return Tracks(self.record, *(a.copy() for a in self[1:]))
+
+
+def new_tracks(record: bool, n_steps: int, n_observers: int, n_targets: int) -> Tracks:
+    """Zeroed tracks for a run of T = ``n_steps`` steps, or one-row placeholders if not recorded."""
+    rows = n_steps + 1 if record else 1
+    n, m = n_observers, n_targets
+    return Tracks(
+        bool(record),
+        np.zeros((rows, n, 2)),
+        np.zeros((rows, m, 2)),
+        np.zeros((rows, n, 2)),
+        np.zeros((rows, m), dtype=np.int32),
+        np.zeros((rows, m, 2), dtype=np.int32),
+    )
 
 
 #: Clock slots of :attr:`State.clock`.
