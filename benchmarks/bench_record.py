@@ -122,8 +122,10 @@ def main(argv=None) -> dict:
     print(f"unrecorded hold loop, ns/step: before {np.median(before):.1f}  now "
           f"{np.median(now):.1f}  ratio now/before median {np.median(ratio):.3f} "
           f"(min {ratio.min():.3f}, max {ratio.max():.3f}, {args.repeats} pairs)")  # fmt: skip
-    print(f"recorded hold loop, ns/step: positions only (before) {np.median(rec_before):.1f}  "
-          f"now (+ destinations, edges, observers per target) {np.median(rec_now):.1f}")
+    print(
+        f"recorded hold loop, ns/step: positions only (before) {np.median(rec_before):.1f}  "
+        f"now (+ destinations, edges, observers per target) {np.median(rec_now):.1f}"
+    )
     _common.write("record", data, started, load_before)
     return data
 

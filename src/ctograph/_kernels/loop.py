@@ -64,7 +64,8 @@ def _run_steps(params, work, state, graph, rules, keys, n_steps, counts, tracks,
     """Run ``n_steps`` steps from ``state`` (updated in place) with the planner of ``params``.
 
     ``counts[t]`` receives count_t for each step t run; with ``tracks.record``,
-    row t + 1 of the tracks the state after step t (:func:`record_nb`). Scratch beyond ``work`` is O(N + M), allocated once per call.
+    row t + 1 of the tracks the state after step t (:func:`record_nb`).
+    Scratch beyond ``work`` is O(N + M), allocated once per call.
     Before each step the loop reads ``stop[0]`` (int64) and returns early if it
     is not 0: another thread can stop a long run between two steps.
     """
