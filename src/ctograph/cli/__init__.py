@@ -1,10 +1,10 @@
-"""The command line: ``ctograph run | controllers | sweep | table1 | results | bound``.
+"""The command line: ``ctograph run | controllers | animate | view | sweep | table1 | results | bound``.
 
 ``app`` is the typer app (:mod:`ctograph.cli.app`); each command module adds
 its commands to it on import. ``main`` is the entry point.
 """
 
-from ctograph.cli import experiments, run  # noqa: F401  (register their commands)
+from ctograph.cli import experiments, run, view  # noqa: F401  (register their commands)
 from ctograph.cli.app import app, main
 
 experiments.register(app)

@@ -9,6 +9,12 @@ import typer
 
 from ctograph.cli.app import app
 from ctograph.cli.notice import compile_notice
+from ctograph.cli.outputs import (
+    ANIMATION_OPTIONS,
+    check_animation_options,
+    check_output,
+    render_progress,
+)
 from ctograph.cli.options import (
     CONFIG_OPTION,
     SCENARIO_OPTIONS,
@@ -48,6 +54,28 @@ RUN_OPTIONS = (
         "Step shown by --snapshot (0-based; default the last).",
     ),
     Opt(
+        "trace",
+        Path | None,
+        None,
+        ("--trace",),
+        "Write one row per (step, agent) to this .parquet or .csv file (ctograph.load_run).",
+    ),
+    Opt(
+        "plot",
+        Path | None,
+        None,
+        ("--plot",),
+        "Write the coverage over time (count_t / M and the running rho) to this PNG.",
+    ),
+    Opt(
+        "animate",
+        Path | None,
+        None,
+        ("--animate",),
+        "Write an animation of the run to this .mp4 (extra [video]) or .gif file.",
+    ),
+    *ANIMATION_OPTIONS,
+    Opt(
         "backend",
         str,
         "compiled",
@@ -70,10 +98,13 @@ def run(o) -> None:
     last = scenario.n_steps - 1
     if o.snapshot_step is not None and not 0 <= o.snapshot_step <= last:
         raise ConfigError(f"snapshot_step={o.snapshot_step}: must be in [0, {last}]")
-    for path, suffix in ((o.save, ".npz"), (o.snapshot, ".png")):
-        if path is not None and path.suffix.lower() != suffix:
-            raise ConfigError(f"{path}: the file name must end in {suffix}")
-    record = o.save is not None or o.snapshot is not None
+    for path, option, suffixes in ((o.save, "--save", (".npz",)),
+                                   (o.snapshot, "--snapshot", (".png",)),
+                                   (o.trace, "--trace", (".parquet", ".csv")),
+                                   (o.plot, "--plot", (".png",))):  # fmt: skip
+        check_output(path, option, suffixes)
+    check_animation_options(o.animate, o.every, o.fps, o.dpi)
+    record = any(p is not None for p in (o.save, o.snapshot, o.trace, o.animate))
     sim = Simulation(scenario, spec, o.seed, backend=o.backend, record=record)
     for note in sim.world.graph.notes:
         typer.echo(f"graph: {note}", err=True)
@@ -88,6 +119,19 @@ def run(o) -> None:
         from ctograph.viz.snapshot import save_snapshot
 
         save_snapshot(result, o.snapshot, o.snapshot_step)
+    if o.trace is not None:
+        from ctograph.trace import write_trace
+
+        write_trace(result, o.trace)
+    if o.plot is not None:
+        from ctograph.viz.coverage import save_coverage
+
+        save_coverage(result, o.plot)
+    if o.animate is not None:
+        from ctograph.viz.animate import save_animation
+
+        with render_progress("rendering frames", quiet=o.as_json) as progress:
+            save_animation(result, o.animate, o.every, o.fps, o.dpi, progress=progress)
     if o.as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
@@ -99,8 +143,10 @@ def run(o) -> None:
     )
     if o.save is not None:
         typer.echo(f"saved {o.save}")
-    if o.snapshot is not None:
-        typer.echo(f"snapshot {o.snapshot}")
+    for label, path in (("snapshot", o.snapshot), ("trace", o.trace), ("plot", o.plot),
+                        ("animation", o.animate)):  # fmt: skip
+        if path is not None:
+            typer.echo(f"{label} {path}")
 
 
 @app.command()
