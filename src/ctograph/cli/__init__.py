@@ -1,4 +1,5 @@
-"""The command line: ``ctograph run | controllers | animate | view | sweep | table1 | results | bound``.
+"""The command line: ``ctograph run | controllers | animate | view | sweep | table1 | results``
+and ``bound``.
 
 ``app`` is the typer app (:mod:`ctograph.cli.app`); each command module adds
 its commands to it on import. ``main`` is the entry point.

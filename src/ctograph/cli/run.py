@@ -9,18 +9,18 @@ import typer
 
 from ctograph.cli.app import app
 from ctograph.cli.notice import compile_notice
-from ctograph.cli.outputs import (
-    ANIMATION_OPTIONS,
-    check_animation_options,
-    check_output,
-    render_progress,
-)
 from ctograph.cli.options import (
     CONFIG_OPTION,
     SCENARIO_OPTIONS,
     Opt,
     options_command,
     scenario_overrides,
+)
+from ctograph.cli.outputs import (
+    ANIMATION_OPTIONS,
+    check_animation_options,
+    check_output,
+    render_progress,
 )
 from ctograph.constraints import ConfigError
 

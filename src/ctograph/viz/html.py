@@ -85,8 +85,10 @@ def _asset(name: str) -> str:
 def page(result: RunResult, title: str | None = None) -> str:
     """The viewer page of a recorded run, as HTML text."""
     s = result.scenario
-    title = title or (f"ctograph replay: {result.algorithm}, seed {result.seed}, "
-                      f"SR={s.sensor_range:g} RV={s.target_speed:g} UR={s.update_rate:g}")  # fmt: skip
+    title = title or (
+        f"ctograph replay: {result.algorithm}, seed {result.seed}, "
+        f"SR={s.sensor_range:g} RV={s.target_speed:g} UR={s.update_rate:g}"
+    )
     # "</" inside a script would end it: JSON allows the escape "<\/"
     data = json.dumps(payload(result), separators=(",", ":")).replace("</", "<\\/")
     script = _asset("viewer.js")
