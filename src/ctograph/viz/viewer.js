@@ -293,6 +293,9 @@
     T: T, N: N, M: M, counts: counts,
     setStep: setStep,
     step: () => step,
+    // where an agent is drawn at the current step, CSS pixels from the map's top-left corner
+    screen: (kind, i) => (kind === "observer" ? [sx(ox(step, i)), sy(oy(step, i))]
+                                              : [sx(tx(step, i)), sy(ty(step, i))]),
     drawMs: () => frameTimes.slice(),
     bench: (n, from) => new Promise((resolve) => {
       const times = [], gaps = [];
