@@ -30,9 +30,11 @@ from ctograph.trace import write_trace
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "artifacts"
 REQUIRED = os.environ.get("CTOGRAPH_REQUIRE_BROWSER") == "1"
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                  "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync", "--window-size=1000,1000")  # fmt: skip
+CHROMIUM_FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--window-size=1000,1000",
+)  # fmt: skip
 
 
 def _missing() -> str | None:

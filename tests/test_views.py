@@ -50,7 +50,9 @@ def test_running_rho_by_hand():
 def test_band_over_seeds():
     f = np.array([[0.0, 1.0], [0.5, 1.0], [1.0, 1.0]])
     mean, low, high = band_over_seeds(f)
-    assert mean.tolist() == [0.5, 1.0] and low.tolist() == [0.1, 1.0] and high.tolist() == [0.9, 1.0]
+    assert (
+        mean.tolist() == [0.5, 1.0] and low.tolist() == [0.1, 1.0] and high.tolist() == [0.9, 1.0]
+    )
 
 
 def test_snapshot_legend_beside_the_field_and_axes_with_units(recorded):
@@ -187,10 +189,10 @@ def test_cli_animate_and_view_a_saved_run(tmp_path, capsys, monkeypatch):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["run", "--trace", "{tmp}/t.txt"], "--trace {tmp}/t.txt: the file name must end in"),
+        (["run", "--trace", "{tmp}/t.txt"], "--trace '{tmp}/t.txt': the file name must end in"),
         (["run", "--animate", "{tmp}/a.avi"], "must end in .mp4 or .gif"),
         (["run", "--plot", "{tmp}/d.png"], "is a directory"),
-        (["run", "--trace", "{tmp}/f/x.csv"], "is not a directory"),
+        (["run", "--trace", "{tmp}/f/x.csv"], "is a file, not a directory"),
         (["run", "--animate", "{tmp}/a.gif", "--fps", "90"], r"fps=90: must be in \[1, 50\]"),
         (["run", "--animate", "{tmp}/a.gif", "--every", "0"], "every=0"),
         (["animate", "{tmp}/none.npz", "-o", "{tmp}/a.gif"], "no such file"),

@@ -159,20 +159,30 @@ def trace_table(result: RunResult):
     return table.replace_schema_metadata({META_KEY: json.dumps(meta)})
 
 
-def write_trace(result: RunResult, path) -> Path:
-    """Write the trace of a recorded run to ``path`` (``.parquet`` or ``.csv``), atomically."""
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
+def write_trace(result: RunResult, path, fmt: str | None = None) -> Path:
+    """Write the trace of a recorded run to ``path``, atomically.
 
+    Parameters
+    ----------
+    result : RunResult
+        A recorded run.
+    path : str or Path
+    fmt : {"parquet", "csv"}, optional
+        The file's format; by default from ``path``'s ending (``.parquet``, ``.csv``).
+    """
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in TRACE_SUFFIXES:
-        raise ValueError(f"{path}: a trace's file name must end in .parquet or .csv")
+    fmt = path.suffix.lower()[1:] if fmt is None else fmt
+    if f".{fmt}" not in TRACE_SUFFIXES:
+        raise ValueError(f"{path}: a trace is .parquet or .csv (got format {fmt!r})")
     table = trace_table(result)
     with atomic_path(path) as tmp:
-        if suffix == ".parquet":
+        if fmt == "parquet":
+            import pyarrow.parquet as pq
+
             pq.write_table(table, tmp, compression="zstd")
         else:
+            import pyarrow.csv as pacsv
+
             meta = table.schema.metadata[META_KEY.encode()].decode()
             with open(tmp, "wb") as fh:
                 fh.write(f"# {META_KEY} {meta}\n".encode())

@@ -1,17 +1,18 @@
 """Output files of the commands that show a run: options as data, checks, and the progress bar.
 
 Every output path is checked by :func:`check_output` before anything is
-computed: its ending, that it is no directory, and that its folder can be
-written. The views write their files atomically (:mod:`ctograph.atomic`).
+computed: its ending, then :func:`ctograph.atomic.check_writable` (no
+directory, a folder that can be written). The views write their files
+atomically (:mod:`ctograph.atomic`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 from pathlib import Path
 
+from ctograph.atomic import check_writable
 from ctograph.cli.options import Opt
 from ctograph.constraints import ConfigError
 
@@ -26,35 +27,23 @@ ANIMATION_OPTIONS = (
 )  # fmt: skip
 
 
-def _nearest_existing(folder: Path) -> Path:
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent
-    return folder
-
-
-def check_output(path: Path | None, option: str, suffixes: tuple[str, ...]) -> None:
-    """Refuse (ConfigError) an output ``path`` that could not be written as asked.
+def check_output(path: Path, option: str, suffixes: tuple[str, ...]) -> Path:
+    """``path`` if a file of one of ``suffixes`` can be written there; ConfigError if not.
 
     Parameters
     ----------
-    path : Path or None
-        The file to write (None: not asked for).
+    path : Path
+        The file to write.
     option : str
         The option that names it, for the message (``"--trace"``).
     suffixes : tuple of str
         Allowed endings, lower case (``(".parquet", ".csv")``).
     """
-    if path is None:
-        return
     if path.suffix.lower() not in suffixes:
-        raise ConfigError(f"{option} {path}: the file name must end in {' or '.join(suffixes)}")
-    if path.is_dir():
-        raise ConfigError(f"{option} {path}: is a directory (give a file name)")
-    folder = _nearest_existing(path.parent if str(path.parent) else Path("."))
-    if not folder.is_dir():
-        raise ConfigError(f"{option} {path}: {folder} is not a directory")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ConfigError(f"{option} {path}: the folder {folder} cannot be written")
+        raise ConfigError(
+            f"{option} {str(path)!r}: the file name must end in {' or '.join(suffixes)}"
+        )
+    return check_writable(path, option)
 
 
 def check_animation_options(path: Path | None, every: int, fps: float, dpi: float) -> None:

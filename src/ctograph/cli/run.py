@@ -7,8 +7,9 @@ from pathlib import Path
 
 import typer
 
+from ctograph.atomic import atomic_group, check_writable
 from ctograph.cli.app import app
-from ctograph.cli.notice import compile_notice
+from ctograph.cli.notice import compile_notice, run_progress
 from ctograph.cli.options import (
     CONFIG_OPTION,
     SCENARIO_OPTIONS,
@@ -98,40 +99,27 @@ def run(o) -> None:
     last = scenario.n_steps - 1
     if o.snapshot_step is not None and not 0 <= o.snapshot_step <= last:
         raise ConfigError(f"snapshot_step={o.snapshot_step}: must be in [0, {last}]")
-    for path, option, suffixes in ((o.save, "--save", (".npz",)),
-                                   (o.snapshot, "--snapshot", (".png",)),
-                                   (o.trace, "--trace", (".parquet", ".csv")),
-                                   (o.plot, "--plot", (".png",))):  # fmt: skip
-        check_output(path, option, suffixes)
-    check_animation_options(o.animate, o.every, o.fps, o.dpi)
-    record = any(p is not None for p in (o.save, o.snapshot, o.trace, o.animate))
+    outputs = {
+        option: check_writable(path, option, suffix)
+        for option, path, suffix in (("--save", o.save, ".npz"), ("--snapshot", o.snapshot, ".png"))
+        if path is not None
+    }
+    for option, path, suffixes in (("--trace", o.trace, (".parquet", ".csv")),
+                                   ("--plot", o.plot, (".png",))):  # fmt: skip
+        if path is not None:
+            outputs[option] = check_output(path, option, suffixes)
+    if o.animate is not None:
+        check_animation_options(o.animate, o.every, o.fps, o.dpi)
+        outputs["--animate"] = o.animate
+    record = bool(set(outputs) - {"--plot"})
     sim = Simulation(scenario, spec, o.seed, backend=o.backend, record=record)
     for note in sim.world.graph.notes:
         typer.echo(f"graph: {note}", err=True)
     with compile_notice(spec.name, quiet=o.as_json):
         sim.compile()
-    result = sim.run()
-    if o.save is not None:
-        from ctograph.export import save_npz
-
-        save_npz(result, o.save)
-    if o.snapshot is not None:
-        from ctograph.viz.snapshot import save_snapshot
-
-        save_snapshot(result, o.snapshot, o.snapshot_step)
-    if o.trace is not None:
-        from ctograph.trace import write_trace
-
-        write_trace(result, o.trace)
-    if o.plot is not None:
-        from ctograph.viz.coverage import save_coverage
-
-        save_coverage(result, o.plot)
-    if o.animate is not None:
-        from ctograph.viz.animate import save_animation
-
-        with render_progress("rendering frames", quiet=o.as_json) as progress:
-            save_animation(result, o.animate, o.every, o.fps, o.dpi, progress=progress)
+    with run_progress(quiet=o.as_json) as progress:
+        result = sim.run(progress=progress)
+    _write_outputs(result, outputs, o)
     if o.as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
@@ -147,6 +135,40 @@ def run(o) -> None:
                         ("animation", o.animate)):  # fmt: skip
         if path is not None:
             typer.echo(f"{label} {path}")
+
+
+def _write_outputs(result, outputs: dict, o) -> None:
+    """Every output file of a run, or none of them (``atomic_group``).
+
+    Each writer gets a temporary name, so the format comes from the real one.
+    """
+    if not outputs:
+        return
+    with atomic_group(list(outputs.values())) as temps:
+        for (option, path), tmp in zip(outputs.items(), temps, strict=True):
+            kind = path.suffix.lower()[1:]
+            if option == "--save":
+                from ctograph.export import save_npz
+
+                save_npz(result, tmp)
+            elif option == "--snapshot":
+                from ctograph.viz.snapshot import save_snapshot
+
+                save_snapshot(result, tmp, o.snapshot_step)
+            elif option == "--trace":
+                from ctograph.trace import write_trace
+
+                write_trace(result, tmp, kind)
+            elif option == "--plot":
+                from ctograph.viz.coverage import save_coverage
+
+                save_coverage(result, tmp)
+            else:
+                from ctograph.viz.animate import save_animation
+
+                with render_progress("rendering frames", quiet=o.as_json) as progress:
+                    save_animation(result, tmp, o.every, o.fps, o.dpi, progress=progress,
+                                   kind=kind)  # fmt: skip
 
 
 @app.command()

@@ -71,7 +71,8 @@ def view(o) -> None:
 
     from ctograph.viz.html import save_html
 
-    check_output(o.output, "--output", (".html", ".htm"))
+    if o.output is not None:
+        check_output(o.output, "--output", (".html", ".htm"))
     result = _load(o.run_file)
     path = o.output
     if path is None:

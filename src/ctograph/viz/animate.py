@@ -33,17 +33,18 @@ GIF_MAX_FPS = 50
 MAX_FPS = 240
 
 
-def check_animation(path, every: int = 1, fps: float = 30, dpi: float = 100) -> str:
+def check_animation(
+    path, every: int = 1, fps: float = 30, dpi: float = 100, kind: str | None = None
+) -> str:
     """The writer for ``path`` (``"mp4"`` or ``"gif"``); ConfigError if it cannot be written.
 
-    Checks the file name's ending, that an ``.mp4`` can be encoded (imageio-ffmpeg:
-    ``pip install 'ctograph[video]'``), and ``every`` >= 1, ``fps`` in [1, 240]
-    (a GIF: [1, 50]), ``dpi`` in [10, 400].
+    Checks the format (``kind``, by default the file name's ending), that an
+    MP4 can be encoded (imageio-ffmpeg: ``pip install 'ctograph[video]'``), and
+    ``every`` >= 1, ``fps`` in [1, 240] (a GIF: [1, 50]), ``dpi`` in [10, 400].
     """
-    suffix = Path(path).suffix.lower()
-    if suffix not in ANIMATION_SUFFIXES:
+    kind = Path(path).suffix.lower()[1:] if kind is None else kind
+    if f".{kind}" not in ANIMATION_SUFFIXES:
         raise ConfigError(f"{path}: an animation's file name must end in .mp4 or .gif")
-    kind = suffix[1:]
     if kind == "mp4":
         try:
             import imageio_ffmpeg  # noqa: F401
@@ -189,6 +190,7 @@ def save_animation(
     fps: float = 30,
     dpi: float = 100,
     progress: Callable[[int, int], None] | None = None,
+    kind: str | None = None,
 ) -> Path:
     """Write the animation of a recorded run to ``path`` (``.mp4`` or ``.gif``), atomically.
 
@@ -206,8 +208,10 @@ def save_animation(
         Pixels per inch of the 10.24 x 5.12 inch frame.
     progress : callable, optional
         Called as ``progress(frames_done, frames_total)`` after each frame.
+    kind : {"mp4", "gif"}, optional
+        The format; by default from ``path``'s ending.
     """
-    kind = check_animation(path, every, fps, dpi)
+    kind = check_animation(path, every, fps, dpi, kind)
     require_recorded(result)
     total = len(frame_rows(result.counts.size, int(every)))
     done = [0]
