@@ -73,7 +73,10 @@ TABLE1_OPTIONS = (
 RESULTS_OPTIONS = (
     Opt("directory", Path, ..., (), "A sweep's store directory."),
     Opt("fmt", str, "text", ("--format", "-f"), "text, markdown, latex or csv."),
-)
+    Opt("over_time", bool, False, ("--over-time",),
+        "Also draw the observed fraction over time, a band over seeds per controller, one "
+        "figure per cell in DIR/figures/over-time/ (needs keep_counts = true in the sweep)."),
+)  # fmt: skip
 #: ``bound`` without DIR takes a world: these options, which DIR excludes.
 WORLD_OPTIONS = (
     dataclasses.replace(CONFIG_OPTION, help="Scenario TOML file (without DIR)."),
@@ -193,7 +196,15 @@ def results(o) -> None:
 
     if o.fmt not in FORMATS:
         raise ConfigError(f"format={o.fmt!r}: must be one of {', '.join(FORMATS)}")
-    show(Results.from_store(o.directory), o.fmt)
+    results_of = Results.from_store(o.directory)
+    if o.over_time:
+        from ctograph.experiments.counts import write_over_time
+
+        written, without = write_over_time(o.directory)
+    show(results_of, o.fmt)
+    if o.over_time:
+        note = f" ({without} stored runs without counts left out)" if without else ""
+        print(f"over time: {len(written)} figures in {written[0].parent}{note}", file=sys.stderr)
 
 
 # -------------------------------------------------------------------- bound

@@ -146,7 +146,7 @@ class PartStore:
         import pyarrow as pa
 
         types = {"string": pa.string(), "int64": pa.int64(), "float64": pa.float64(),
-                 "bool": pa.bool_()}  # fmt: skip
+                 "bool": pa.bool_(), "binary": pa.binary()}  # fmt: skip
         return pa.schema([(name, types[t]) for name, t in self.columns.items()])
 
 
@@ -164,6 +164,8 @@ def arrow_array(values, type_):
     import pyarrow as pa
 
     n = len(values)
+    if str(type_) == "binary":
+        return _binary_array(values)
     kind = _KINDS.get(str(type_))
     if kind is None or not _all_of(values, kind):
         return pa.array(values, type=type_)
@@ -180,6 +182,25 @@ def arrow_array(values, type_):
     else:
         buffers = [None, pa.py_buffer(np.ascontiguousarray(values, dtype=kind))]
     return pa.Array.from_buffers(type_, n, buffers)
+
+
+def _binary_array(values):
+    """:func:`arrow_array` of bytes and None (null), from buffers too."""
+    import numpy as np
+    import pyarrow as pa
+
+    if not all(v is None or type(v) is bytes for v in values):
+        return pa.array(values, type=pa.binary())
+    n = len(values)
+    valid = np.array([v is not None for v in values], dtype=bool)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum([len(v) if v is not None else 0 for v in values], out=offsets[1:])
+    if offsets[-1] >= 2**31 - 1:
+        return pa.array(values, type=pa.binary())
+    bitmap = None if valid.all() else pa.py_buffer(np.packbits(valid, bitorder="little"))
+    data = pa.py_buffer(b"".join(v for v in values if v is not None))
+    buffers = [bitmap, pa.py_buffer(offsets.astype(np.int32)), data]
+    return pa.Array.from_buffers(pa.binary(), n, buffers, null_count=int(n - valid.sum()))
 
 
 #: Arrow type (``str(type)``) -> what :func:`arrow_array` builds from buffers.

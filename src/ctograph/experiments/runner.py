@@ -24,6 +24,7 @@ from pathlib import Path
 
 from ctograph.constraints import ConfigError
 from ctograph.experiments.batch import Progress, check_chunk_size, pack, store_results
+from ctograph.experiments.counts import pack_counts
 from ctograph.experiments.execute import (
     BACKENDS,
     connect,
@@ -135,6 +136,7 @@ def run_chunk(tasks: list[Task]) -> dict[str, list]:
         out["wall_seconds"].append(float(r.wall_seconds))
         out["n_plans"].append(int(r.n_plans))
         out["version"].append(r.version)
+        out["counts"].append(pack_counts(r.counts) if task.keep_counts else None)
     return out
 
 

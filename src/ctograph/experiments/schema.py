@@ -17,6 +17,8 @@ RESULT_COLUMNS = {
     "wall_seconds": "float64",
     "n_plans": "int64",
     "version": "string",
+    # per-step counts (experiments.counts.pack_counts) if the sweep keeps them, else null
+    "counts": "binary",
 }
 #: Columns of a bound's row that come from the bound itself (after the world's and the seed).
 BOUND_COLUMNS = {

@@ -68,7 +68,17 @@ __all__ = [
 
 MODES = ("one-at-a-time", "grid")
 
-_TOP_KEYS = ("name", "description", "mode", "compare", "seeds", "base", "vary", "controllers")
+_TOP_KEYS = (
+    "name",
+    "description",
+    "mode",
+    "compare",
+    "seeds",
+    "base",
+    "vary",
+    "controllers",
+    "keep_counts",
+)
 _CONTROLLER_KEYS = ("name", "label", "params")
 #: Keys of a controller that belong in [[controllers]], not among the scenario's fields.
 _CONTROLLER_FIELDS = ("algorithm", "params")
@@ -178,6 +188,7 @@ class Task:
     seed: int
     scenario: Scenario
     spec: ControllerSpec
+    keep_counts: bool = False  #: store the run's per-step counts (the sweep's ``keep_counts``)
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,6 +209,8 @@ class Sweep:
     seeds : tuple of int
     compare : str or None
         ``"table1"`` or the absolute path of a CSV of published values.
+    keep_counts : bool
+        Store each run's per-step counts too (``ctograph results DIR --over-time``).
     """
 
     name: str
@@ -210,6 +223,7 @@ class Sweep:
     compare: str | None = None
     cells: tuple[Cell, ...] = ()
     sections: tuple[Section, ...] = ()
+    keep_counts: bool = False
 
     # ----------------------------------------------------------- expansion
     @cached_property
@@ -221,7 +235,8 @@ class Sweep:
                 spec = ctrl.spec
                 for seed in self.seeds:
                     key = run_key(cell.scenario, spec, seed)
-                    out.append(Task(key, cell.index, k, seed, cell.scenario, spec))
+                    out.append(Task(key, cell.index, k, seed, cell.scenario, spec,
+                                    self.keep_counts))  # fmt: skip
         return tuple(out)
 
     @cached_property
@@ -257,6 +272,8 @@ class Sweep:
         d["base"] = self.base.to_dict()
         d["vary"] = {name: list(values) for name, values in self.vary}
         d["controllers"] = [c.to_dict() for c in self.controllers]
+        if self.keep_counts:
+            d["keep_counts"] = True
         return d
 
     def to_json(self) -> str:
@@ -266,7 +283,7 @@ class Sweep:
         """The sweep as a sweep file (TOML)."""
         d = self.to_dict()
         lines = []
-        for key in ("name", "description", "mode", "compare", "seeds"):
+        for key in ("name", "description", "mode", "compare", "seeds", "keep_counts"):
             if key in d:
                 lines.append(f"{key} = {_toml_value(d[key])}")
         lines += ["", "[base]"] + [f"{k} = {_toml_value(v)}" for k, v in d["base"].items()]
@@ -353,6 +370,9 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
     vary = _parse_vary(data.get("vary", {}), base, fail)
     controllers = _parse_controllers(data.get("controllers"), base, fail)
     cells, sections = _expand(mode, base, vary)
+    keep_counts = data.get("keep_counts", False)
+    if not isinstance(keep_counts, bool):
+        fail(f"keep_counts={keep_counts!r}: must be true or false")
     return Sweep(
         name=name,
         description=description,
@@ -364,6 +384,7 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
         compare=compare,
         cells=cells,
         sections=sections,
+        keep_counts=keep_counts,
     )
 
 
