@@ -70,8 +70,11 @@ def measure(d, page: Path, frames: int, trails: bool) -> dict:
         "const done = arguments[arguments.length - 1]; ctograph.bench(arguments[0], 1).then(done)",
         frames,
     )
+    intervals = np.asarray(result["frame_interval_ms"], dtype=float)
     return {
         "trails": trails,
+        # frames that took more than one display interval (60 Hz: 16.7 ms)
+        "late_frame_share": float(np.mean(intervals > 1.5 * np.median(intervals))),
         "load_seconds": loaded,
         "draw_ms": _stats(result["draw_ms"]),
         "frame_interval_ms": _stats(result["frame_interval_ms"]),
@@ -104,7 +107,8 @@ def main(argv=None) -> dict:
                           f"median {row['draw_ms']['median']:.2f} ms p95 "
                           f"{row['draw_ms']['p95']:.2f} ms  frame interval median "
                           f"{row['frame_interval_ms']['median']:.1f} ms p95 "
-                          f"{row['frame_interval_ms']['p95']:.1f} ms", flush=True)  # fmt: skip
+                          f"{row['frame_interval_ms']['p95']:.1f} ms  late "
+                          f"{row['late_frame_share']:.1%}", flush=True)  # fmt: skip
         finally:
             d.quit()
     version = _chromium_version()

@@ -92,3 +92,14 @@ def test_the_counts_column_is_built_as_pyarrow_builds_it(values):
     built = arrow_array(values, pa.binary())
     assert built.equals(pa.array(values, type=pa.binary()))
     assert built.null_count == sum(v is None for v in values)
+
+
+def test_the_sweep_file_of_docs_viewing_keeps_its_counts():
+    from pathlib import Path
+
+    from ctograph.config import read_toml
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "viewing-over-time.toml"
+    sweep = parse_sweep(read_toml(path, "sweep"))
+    assert sweep.keep_counts and sweep.n_runs == 4 * 10
+    assert [c.label for c in sweep.cells] == ["base"]

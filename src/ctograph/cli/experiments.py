@@ -204,7 +204,8 @@ def results(o) -> None:
     show(results_of, o.fmt)
     if o.over_time:
         note = f" ({without} stored runs without counts left out)" if without else ""
-        print(f"over time: {len(written)} figures in {written[0].parent}{note}", file=sys.stderr)
+        figures = f"{len(written)} figure{'' if len(written) == 1 else 's'}"
+        print(f"over time: {figures} in {written[0].parent}{note}", file=sys.stderr)
 
 
 # -------------------------------------------------------------------- bound

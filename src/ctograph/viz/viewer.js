@@ -48,7 +48,7 @@
     dpr = window.devicePixelRatio || 1;
     // the map and the coverage curve under it fit the window
     const availW = Math.min(el("stage").clientWidth || 760, 900);
-    const availH = Math.max(280, (window.innerHeight || 900) - 300);
+    const availH = Math.max(280, (window.innerHeight || 900) - 330);
     scale = Math.max(0.1, Math.min((availW - 2 * pad) / W, (availH - 2 * pad) / H));
     mapW = Math.round(W * scale + 2 * pad);
     mapH = Math.round(H * scale + 2 * pad);
