@@ -9,6 +9,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from ctograph.graph import from_edges  # noqa: E402
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _road_cache(tmp_path_factory):
+    """Built road maps are cached in a folder of the test session, never the user's."""
+    os.environ["CTOGRAPH_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+
+
 @pytest.fixture
 def path3():
     """0 --(3)-- 1 --(4)-- 2 on the x axis: vertex 1 has degree 2, 0 and 2 degree 1."""

@@ -2,7 +2,12 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from ctograph.graph import GraphError, delaunay, from_edges, from_graphml
+from ctograph.graph import GraphError, delaunay, from_edges
+from ctograph.roads import load
+
+
+def from_graphml(path, width, height):
+    return load(path, fit=(width, height))
 
 
 def test_csr_is_symmetric_and_sorted(triangle):
@@ -68,7 +73,7 @@ def test_graphml_scaled_with_aspect_and_largest_component(tmp_path):
 
 
 def test_graphml_errors(tmp_path):
-    with pytest.raises(GraphError, match="does not exist"):
+    with pytest.raises(GraphError, match="no such file"):
         from_graphml(tmp_path / "missing.graphml", 1, 1)
     empty = tmp_path / "empty.graphml"
     empty.write_text("")

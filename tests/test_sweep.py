@@ -185,13 +185,16 @@ def test_with_changes():
 
 # ----------------------------------------------------------------- run keys
 def test_run_key_changes_with_every_field_and_the_seed():
-    base = Scenario(n_steps=50)
+    base = Scenario(n_steps=50, seconds_per_step=1.0, altitude=100.0, fov_deg=60.0)
     changed = {
         "width": 151.0, "height": 149.0, "n_observers": 11, "n_targets": 23, "n_vertices": 41,
         "sensor_range": 15.5, "target_speed": 0.55, "observer_speed": 1.5, "update_rate": 0.5,
-        "update": "lossy", "n_steps": 51, "u_turns": False,
+        "update": "lossy", "n_steps": 51, "u_turns": False, "fit_field": True,
+        "seconds_per_step": 2.0, "observer_speed_mps": 2.0, "target_speed_mps": 0.7,
+        "duration_s": 40.0, "update_period_s": 2.0, "altitude": 120.0, "fov_deg": 50.0,
     }  # fmt: skip
-    fields = set(Scenario.field_names()) - {"graph"}
+    # the graph and its digest: tests/test_roads.py (a map's key follows its content)
+    fields = set(Scenario.field_names()) - {"graph", "graph_digest"}
     assert fields == set(changed), "a new Scenario field: add it here"
     hold = ControllerSpec("hold")
     keys = {run_key(base, hold, 0), run_key(base, hold, 1)}

@@ -13,14 +13,17 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ctograph import units
 from ctograph.constraints import Boolean, ConfigError, Interval, Options, check
+from ctograph.graph import RoadGraph
 
-__all__ = ["ALIASES", "CONSTRAINTS", "ConfigError", "Scenario"]
+__all__ = ["ALIASES", "CONSTRAINTS", "ConfigError", "ROAD_CONSTRAINTS", "Scenario", "resolve_paths"]
 
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
@@ -77,6 +80,29 @@ CONSTRAINTS = {
     "u_turns": (Boolean(), "whether targets may turn back at a vertex, model §2"),
 }  # fmt: skip
 
+# ---- real roads and physical units (docs/real-roads.md): fields added after 0.2 -----------
+_UNSET = "0 leaves it unset"
+ROAD_CONSTRAINTS = {
+    "fit_field": (Boolean(), "rescale a road map into width x height instead of keeping metres"),
+    "seconds_per_step": (Interval(float, 0.0, 1e6, why=_UNSET), "seconds a step lasts"),
+    "observer_speed_mps": (Interval(float, 0.0, MAX_LENGTH, why=_UNSET),
+                           "observer speed in m/s; sets observer_speed"),
+    "target_speed_mps": (Interval(float, 0.0, MAX_LENGTH, why=_UNSET),
+                         "target speed in m/s; sets target_speed"),
+    "duration_s": (Interval(float, 0.0, 1e12, why=_UNSET),
+                   "length of the run in seconds; sets n_steps"),
+    "update_period_s": (Interval(float, 0.0, 1e12, why=_UNSET),
+                        "seconds between periodic updates; sets update_rate"),
+    "altitude": (Interval(float, 0.0, MAX_LENGTH, why=_UNSET),
+                 "flying height in metres; with fov_deg sets sensor_range"),
+    "fov_deg": (Interval(float, 0.0, 180.0, high_open=True, why=_UNSET),
+                "the camera's full field of view in degrees; with altitude sets sensor_range"),
+}  # fmt: skip
+CONSTRAINTS.update(ROAD_CONSTRAINTS)
+#: Fields that enter a run's key only when they differ from their default, so that the keys
+#: of runs stored before they existed stay what they were.
+KEY_OPTIONAL = (*ROAD_CONSTRAINTS, "graph_digest")
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -92,8 +118,12 @@ class Scenario:
         Number of targets M (model §2).
     n_vertices : int, default 40
         Vertices of the ``delaunay`` road graph (model §1); ignored for a file.
-    graph : str, default "delaunay"
-        ``"delaunay"`` or the path of a GraphML file whose nodes carry ``x``/``y``.
+    graph : str, RoadGraph or networkx graph, default "delaunay"
+        Where the road graph comes from (:mod:`ctograph.roads`): ``"delaunay"``,
+        ``"helsinki"`` (shipped), or the path of a GraphML, OpenStreetMap or
+        SUMO file; in Python also a networkx graph or a RoadGraph. A real map
+        keeps its coordinates in metres and sets width and height (unless
+        ``fit_field``).
     sensor_range : float, default 15.0
         SR: an observer sees a target within this distance, field units.
     target_speed : float, default 0.5
@@ -109,6 +139,20 @@ class Scenario:
         T, number of simulated steps.
     u_turns : bool, default True
         Whether a target may pick the vertex it came from (degree > 1).
+    fit_field : bool, default False
+        Rescale a road map into ``width`` x ``height`` instead of keeping its
+        real extent (docs/model.md §1).
+    seconds_per_step, observer_speed_mps, target_speed_mps, duration_s, update_period_s
+        Physical units (:mod:`ctograph.units`): seconds per step, then speeds in
+        m/s, the run's duration and the update period in seconds, each setting
+        the model field it names. 0 leaves a field unset.
+    altitude, fov_deg : float, default 0
+        Flying height (m) and full camera field of view (degrees); together
+        they set ``sensor_range`` to the footprint radius.
+    graph_digest : str, default ""
+        sha256 of the graph's source (its file's bytes), filled in on
+        validation; given (as in a stored sweep), it is trusted and the file
+        is not read until a world is built.
     """
 
     width: float = 150.0
@@ -116,7 +160,7 @@ class Scenario:
     n_observers: int = 12
     n_targets: int = 24
     n_vertices: int = 40
-    graph: str = "delaunay"
+    graph: str | RoadGraph = "delaunay"
     sensor_range: float = 15.0
     target_speed: float = 0.5
     observer_speed: float = 1.0
@@ -124,20 +168,112 @@ class Scenario:
     update: str = "periodic"
     n_steps: int = 1500
     u_turns: bool = True
+    # ---- real roads and physical units (ROAD_CONSTRAINTS) ----
+    fit_field: bool = False
+    seconds_per_step: float = 0.0
+    observer_speed_mps: float = 0.0
+    target_speed_mps: float = 0.0
+    duration_s: float = 0.0
+    update_period_s: float = 0.0
+    altitude: float = 0.0
+    fov_deg: float = 0.0
+    graph_digest: str = ""
 
     def __post_init__(self):
         for name, (constraint, note) in CONSTRAINTS.items():
             object.__setattr__(self, name, check(name, getattr(self, name), constraint, note))
-        if not isinstance(self.graph, str | Path) or not str(self.graph).strip():
-            raise ConfigError(
-                f"graph={self.graph!r}: must be 'delaunay' or the path of a GraphML file"
-            )
-        graph = str(self.graph).strip()
-        if graph != "delaunay" and not Path(graph).is_file():
-            raise ConfigError(
-                f"graph={graph!r}: no such file (must be 'delaunay' or an existing GraphML file)"
-            )
+        self._check_units()
+        self._check_graph()
+
+    # ---------------------------------------------- real roads and units
+    def _check_units(self) -> None:
+        try:
+            derived = units.to_model({k: getattr(self, k) for k in units.PHYSICAL})
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        for name, value in derived.items():
+            given = getattr(self, name)
+            default = _DEFAULTS[name]
+            if given != default and given != value:
+                twin = " and ".join(k for k, t in units.TWINS.items() if t == name)
+                raise ConfigError(
+                    f"{name}={given!r}: also set by {twin} (to {value:.6g}); give one of them"
+                )
+            constraint, note = CONSTRAINTS[name]
+            object.__setattr__(self, name, check(name, value, constraint, note))
+
+    def _check_graph(self) -> None:
+        from ctograph import roads
+
+        graph = self.graph
+        if roads.is_networkx(graph):
+            graph = roads.load(graph, self._fit())
+        if isinstance(graph, RoadGraph):
+            object.__setattr__(self, "graph", graph)
+            object.__setattr__(self, "graph_digest", graph.digest)
+            self._place(graph, roads)
+            return
+        if not isinstance(graph, str | os.PathLike) or not str(graph).strip():
+            raise ConfigError(f"graph={graph!r}: must be {roads.allowed()}")
+        graph = str(graph).strip()
         object.__setattr__(self, "graph", graph)
+        digest = self.graph_digest
+        if not isinstance(digest, str):
+            raise ConfigError(f"graph_digest={digest!r}: must be a sha256 digest (64 hex digits)")
+        if graph == "delaunay":
+            if digest:
+                raise ConfigError(f"graph_digest={digest!r}: a delaunay graph has none")
+            return
+        if digest:  # trusted (a stored sweep): World checks it against the file
+            return
+        if graph not in roads.SHIPPED:
+            why = roads.check_source(graph)
+            if why is not None:
+                raise ConfigError(f"graph={graph!r}: {why} (must be {roads.allowed()})")
+        object.__setattr__(self, "graph_digest", roads.source_digest(graph))
+        self._place(roads.load(graph, self._fit()), roads)
+
+    def _fit(self) -> tuple[float, float] | None:
+        return (self.width, self.height) if self.fit_field else None
+
+    def _place(self, graph: RoadGraph, roads) -> None:
+        """Take the field from a map kept in metres; check that the graph lies in the field."""
+        if self.fit_field:
+            return
+        if graph.extent is not None:
+            width, height = graph.extent
+            given = (self.width, self.height)
+            if given != (_DEFAULTS["width"], _DEFAULTS["height"]) and not (
+                math.isclose(given[0], width, rel_tol=1e-9)
+                and math.isclose(given[1], height, rel_tol=1e-9)
+            ):
+                raise ConfigError(
+                    f"width={given[0]:g}, height={given[1]:g}: this road map keeps its real "
+                    f"extent ({width:.6g} x {height:.6g} m); set fit_field = true to rescale "
+                    "it into width x height"
+                )
+            object.__setattr__(self, "width", check("width", width, *CONSTRAINTS["width"]))
+            object.__setattr__(self, "height", check("height", height, *CONSTRAINTS["height"]))
+        xy = graph.xy
+        if (xy < 0).any() or (xy[:, 0] > self.width).any() or (xy[:, 1] > self.height).any():
+            raise ConfigError(
+                f"graph: the RoadGraph's vertices leave the field [0, {self.width:g}] x "
+                f"[0, {self.height:g}]; give width and height that hold them, or fit_field = true"
+            )
+
+    def identity(self) -> dict[str, Any]:
+        """What fixes this scenario's worlds, as JSON-able data: the basis of run keys.
+
+        :meth:`to_dict`, except that a road map appears as the digest of its
+        content (with the builder's version), not its path: moving a file keeps
+        its runs' keys, editing it makes new ones.
+        """
+        d = self.to_dict()
+        if self.graph != "delaunay":
+            from ctograph.roads.build import BUILDER_VERSION
+
+            d["graph"] = f"roads/{BUILDER_VERSION}"
+        return d
 
     # ----------------------------------------------------------------- derived
     @property
@@ -147,13 +283,42 @@ class Scenario:
 
     # ------------------------------------------------------------ conversions
     def replace(self, **changes) -> Scenario:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        A changed model field unsets the physical field that set it (and a
+        changed physical field frees its model field); a changed graph or
+        ``fit_field`` recomputes the map's digest and field.
+        """
         changes = {ALIASES.get(k, k): v for k, v in changes.items()}
+        given = set(changes)
+        for physical, model in units.TWINS.items():
+            if model in given and physical not in given:
+                changes[physical] = _DEFAULTS[physical]
+            if physical in given and model not in given:
+                changes[model] = _DEFAULTS[model]
+            if "seconds_per_step" in given and getattr(self, physical) and model not in given:
+                changes[model] = _DEFAULTS[model]
+        if {"graph", "fit_field"} & set(changes) and "graph_digest" not in changes:
+            changes["graph_digest"] = ""
+            if self.graph != "delaunay" and not self.fit_field:
+                changes.setdefault("width", _DEFAULTS["width"])
+                changes.setdefault("height", _DEFAULTS["height"])
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict of every field."""
-        return dataclasses.asdict(self)
+        """Plain JSON-able dict of the fields.
+
+        The fields added after 0.2 (:data:`KEY_OPTIONAL`) appear only when set,
+        so that a scenario of 0.2 has the dict, the JSON and the run keys it
+        had; a RoadGraph given in Python appears as ``"roadgraph:<digest>"``.
+        """
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for name in KEY_OPTIONAL:
+            if d[name] == _DEFAULTS[name]:
+                del d[name]
+        if isinstance(self.graph, RoadGraph):
+            d["graph"] = f"roadgraph:{self.graph.digest[:16]}"
+        return d
 
     def to_json(self) -> str:
         """Canonical JSON (sorted keys): the basis of run keys."""
@@ -176,7 +341,10 @@ class Scenario:
 
     @classmethod
     def from_toml(cls, path) -> Scenario:
-        """Read a scenario file: TOML whose keys are field names."""
+        """Read a scenario file: TOML whose keys are field names.
+
+        A relative ``graph`` path is taken from the file's folder.
+        """
         path = Path(path)
         try:
             text = path.read_text()
@@ -188,4 +356,24 @@ class Scenario:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"config={str(path)!r}: not valid TOML ({exc})") from None
-        return cls.from_dict(data, source=f"config={str(path)!r}")
+        return cls.from_dict(resolve_paths(data, path.parent), source=f"config={str(path)!r}")
+
+
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
+
+
+def resolve_paths(data: dict[str, Any], root) -> dict[str, Any]:
+    """``data`` with a relative ``graph`` path taken from the folder ``root`` (made absolute).
+
+    Names of graphs (``delaunay``, the shipped maps) and absolute paths are
+    left as they are; so is anything that is not a string.
+    """
+    from ctograph.roads import SHIPPED
+
+    graph = data.get("graph")
+    if not isinstance(graph, str) or graph.strip() in ("delaunay", *SHIPPED):
+        return data
+    path = Path(graph.strip()).expanduser()
+    if path.is_absolute():
+        return data
+    return {**data, "graph": os.path.abspath(Path(root) / path)}

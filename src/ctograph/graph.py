@@ -6,13 +6,18 @@ compiled loops walk it without touching Python objects: the neighbours of
 vertex ``u`` are ``indices[indptr[u]:indptr[u + 1]]`` and the length of the
 edge to each of them is the matching entry of ``lengths``. Neighbours are
 sorted by vertex index, which fixes the meaning of "the k-th neighbour".
+
+Every array of a RoadGraph is read-only: a graph is shared by every run of a
+process (and handed to controllers), so nothing may change it in place.
+Real road maps are read by :mod:`ctograph.roads`, which builds RoadGraphs
+through :func:`from_edges`.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -41,6 +46,18 @@ class RoadGraph:
         Each undirected edge once, as ``(u, v)`` with ``u < v``, sorted.
     notes : tuple of str
         Human-readable notes on how the graph was made (e.g. what was dropped).
+    extent : tuple of 2 float, optional
+        ``(width, height)`` of the field the graph was built for (field units);
+        ``None`` when the graph does not say (e.g. one made by :func:`from_edges`).
+    crs : str
+        Coordinate reference system of the source after projection (e.g.
+        ``"EPSG:32635"``), ``""`` when the coordinates have none.
+    origin : tuple of 2 float
+        Where field point (0, 0) lies in ``crs`` coordinates (metres); field
+        coordinates are ``crs`` coordinates minus ``origin``.
+    attribution : str
+        Credit owed to the source data (e.g. "(c) OpenStreetMap contributors"),
+        shown on figures.
     """
 
     xy: np.ndarray
@@ -49,6 +66,24 @@ class RoadGraph:
     lengths: np.ndarray
     edges: np.ndarray
     notes: tuple[str, ...] = field(default=())
+    extent: tuple[float, float] | None = None
+    crs: str = ""
+    origin: tuple[float, float] = (0.0, 0.0)
+    attribution: str = ""
+
+    def __post_init__(self):
+        for name, dtype in _ARRAYS.items():
+            object.__setattr__(self, name, _frozen(getattr(self, name), dtype))
+
+    @functools.cached_property
+    def digest(self) -> str:
+        """sha256 (hex) of the arrays that fix a world: coordinates and adjacency."""
+        h = hashlib.sha256(b"ctograph.RoadGraph/1")
+        for name in ("xy", "indptr", "indices", "lengths"):
+            a = getattr(self, name)
+            h.update(f"{name}{a.shape}".encode())
+            h.update(a.tobytes())
+        return h.hexdigest()
 
     @functools.cached_property
     def csr(self) -> Graph:
@@ -101,7 +136,25 @@ class RoadGraph:
         return f"RoadGraph(n_vertices={self.n_vertices}, n_edges={self.n_edges})"
 
 
-def from_edges(xy, edges, notes=()) -> RoadGraph:
+_ARRAYS = {
+    "xy": np.float64,
+    "indptr": np.int64,
+    "indices": np.int64,
+    "lengths": np.float64,
+    "edges": np.int64,
+}
+
+
+def _frozen(a, dtype) -> np.ndarray:
+    """``a`` as a C-contiguous read-only array of ``dtype``, copied unless it owns its data."""
+    out = np.ascontiguousarray(a, dtype=dtype)
+    if out.flags.writeable and not out.flags.owndata:
+        out = out.copy()
+    out.setflags(write=False)
+    return out
+
+
+def from_edges(xy, edges, notes=(), **meta) -> RoadGraph:
     """Build a :class:`RoadGraph` from coordinates and an undirected edge list.
 
     Duplicate edges and self-loops are removed. The caller guarantees that the
@@ -113,8 +166,12 @@ def from_edges(xy, edges, notes=()) -> RoadGraph:
         Vertex coordinates.
     edges : array_like of shape (E, 2), int
         Undirected edges, each once or more, in any orientation.
+    notes : sequence of str
+        :attr:`RoadGraph.notes`.
+    **meta
+        ``extent``, ``crs``, ``origin``, ``attribution`` of :class:`RoadGraph`.
     """
-    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    xy = np.array(xy, dtype=np.float64, order="C")
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     edges = np.sort(edges, axis=1)
     edges = edges[edges[:, 0] != edges[:, 1]]
@@ -137,6 +194,7 @@ def from_edges(xy, edges, notes=()) -> RoadGraph:
         lengths=np.ascontiguousarray(lengths),
         edges=np.ascontiguousarray(edges),
         notes=tuple(notes),
+        **meta,
     )
 
 
@@ -173,100 +231,8 @@ def delaunay(n_vertices: int, width: float, height: float, rng, max_tries: int =
             continue
         s = tri.simplices
         edges = np.concatenate([s[:, [0, 1]], s[:, [1, 2]], s[:, [0, 2]]])
-        return from_edges(xy, edges)
+        return from_edges(xy, edges, extent=(float(width), float(height)))
     raise GraphError(
         f"could not draw a non-degenerate Delaunay graph of {n_vertices} vertices "
         f"in {max_tries} tries; use more vertices or a larger field"
     )
-
-
-def _number(value, what: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise GraphError(f"{what}: coordinate {value!r} is not a number") from None
-    if not np.isfinite(x):
-        raise GraphError(f"{what}: coordinate {value!r} is not finite")
-    return x
-
-
-def from_graphml(path, width: float, height: float) -> RoadGraph:
-    """Load a road graph from a GraphML file whose nodes carry ``x`` and ``y``.
-
-    The graph is made undirected and simple (self-loops and zero-length edges
-    are dropped), only its largest connected component is kept, and it is
-    scaled uniformly (aspect ratio kept) to fit ``[0, width] x [0, height]``,
-    centred along the dimension it does not fill. What was dropped is said in
-    :attr:`RoadGraph.notes`.
-
-    Raises
-    ------
-    GraphError
-        Missing, empty or malformed file, nodes without numeric ``x``/``y``,
-        or fewer than 2 vertices / no edge left.
-    """
-    import networkx as nx
-
-    path = Path(path)
-    if not path.is_file():
-        raise GraphError(f"graph file {str(path)!r} does not exist")
-    if path.stat().st_size == 0:
-        raise GraphError(f"graph file {str(path)!r} is empty")
-    try:
-        g = nx.read_graphml(path)
-    except Exception as exc:  # ElementTree, networkx and KeyError flavours
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise GraphError(f"graph file {str(path)!r} is not valid GraphML: {first}") from None
-    if g.number_of_nodes() == 0:
-        raise GraphError(f"graph file {str(path)!r} has no nodes")
-    nodes = list(g.nodes)
-    coords = np.empty((len(nodes), 2))
-    for i, node in enumerate(nodes):
-        data = g.nodes[node]
-        if "x" not in data or "y" not in data:
-            raise GraphError(
-                f"graph file {str(path)!r}: node {node!r} has no 'x'/'y' attributes "
-                "(every node needs numeric x and y)"
-            )
-        coords[i] = (_number(data["x"], f"node {node!r}"), _number(data["y"], f"node {node!r}"))
-    index = {node: i for i, node in enumerate(nodes)}
-    simple = nx.Graph()
-    simple.add_nodes_from(range(len(nodes)))
-    n_zero = 0
-    for a, b in g.to_undirected().edges():
-        i, j = index[a], index[b]
-        if i == j:
-            continue
-        if np.array_equal(coords[i], coords[j]):
-            n_zero += 1
-            continue
-        simple.add_edge(i, j)
-    if simple.number_of_edges() == 0:
-        raise GraphError(f"graph file {str(path)!r} has no edge of positive length")
-    components = sorted(nx.connected_components(simple), key=len, reverse=True)
-    keep = np.array(sorted(c for c in components[0]), dtype=np.int64)
-    notes = []
-    dropped_v = len(nodes) - keep.size
-    if dropped_v:
-        kept_e = simple.subgraph(keep.tolist()).number_of_edges()
-        notes.append(
-            f"kept the largest connected component: {keep.size} of {len(nodes)} vertices, "
-            f"{kept_e} of {simple.number_of_edges()} edges ({dropped_v} vertices dropped)"
-        )
-    if n_zero:
-        notes.append(f"dropped {n_zero} zero-length edges")
-    remap = -np.ones(len(nodes), dtype=np.int64)
-    remap[keep] = np.arange(keep.size)
-    sub = simple.subgraph(keep.tolist())
-    edges = np.array([(remap[a], remap[b]) for a, b in sub.edges()], dtype=np.int64)
-    xy = coords[keep]
-    lo = xy.min(axis=0)
-    span = xy.max(axis=0) - lo
-    scale = min(
-        width / span[0] if span[0] > 0 else np.inf,
-        height / span[1] if span[1] > 0 else np.inf,
-    )
-    xy = (xy - lo) * scale
-    xy += (np.array([width, height]) - span * scale) / 2.0
-    np.clip(xy, (0.0, 0.0), (width, height), out=xy)
-    return from_edges(xy, edges, notes)

@@ -6,6 +6,7 @@ its parameters::
 
     n_observers = 12
     sensor_range = 15.0      # SR, field units
+    graph = "roads/city.graphml"   # relative paths: from this file's folder
 
     [controller]
     name = "hc"
@@ -21,7 +22,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from ctograph.config import Scenario
+from ctograph.config import Scenario, resolve_paths
 from ctograph.constraints import ConfigError
 from ctograph.controllers import DEFAULT_CONTROLLER, ControllerSpec
 
@@ -29,7 +30,10 @@ __all__ = ["build_run", "parse_params", "read_run_file"]
 
 
 def read_run_file(path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The world fields and the ``[controller]`` table of a run file (both unvalidated)."""
+    """The world fields and the ``[controller]`` table of a run file (both unvalidated).
+
+    A relative ``graph`` path is taken from the run file's folder.
+    """
     path = Path(path)
     where = f"config={str(path)!r}"
     try:
@@ -52,7 +56,7 @@ def read_run_file(path) -> tuple[dict[str, Any], dict[str, Any]]:
             f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(names)}, "
             "and a [controller] table)"
         )
-    return data, dict(controller)
+    return resolve_paths(data, path.parent), dict(controller)
 
 
 def parse_params(items: list[str] | None) -> dict[str, str]:

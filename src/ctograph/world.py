@@ -8,29 +8,43 @@ the same target trajectories.
 
 from __future__ import annotations
 
-import functools
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from ctograph import graph as graphs
-from ctograph import targets
+from ctograph import roads, targets
 from ctograph.config import Scenario
 from ctograph.rng import Streams, streams
 
 
-@functools.lru_cache(maxsize=16)
-def _load_graph(path: str, mtime: float, width: float, height: float) -> graphs.RoadGraph:
-    return graphs.from_graphml(path, width, height)
-
-
 def build_graph(scenario: Scenario, rng: np.random.Generator) -> graphs.RoadGraph:
-    """The road graph of a scenario: drawn (``delaunay``) or loaded from a file."""
+    """The road graph of a scenario: drawn (``delaunay``), given, or loaded from its source.
+
+    A map is loaded through :func:`ctograph.roads.load` (cached by content) and
+    must still be the one the scenario was validated with: its digest is
+    checked against ``scenario.graph_digest``.
+    """
     if scenario.graph == "delaunay":
         return graphs.delaunay(scenario.n_vertices, scenario.width, scenario.height, rng)
-    path = os.path.abspath(scenario.graph)
-    return _load_graph(path, os.path.getmtime(path), scenario.width, scenario.height)
+    if isinstance(scenario.graph, graphs.RoadGraph):
+        return scenario.graph
+    digest = roads.source_digest(scenario.graph)
+    if digest != scenario.graph_digest:
+        raise graphs.GraphError(
+            f"graph={scenario.graph!r}: the file changed since this scenario was made "
+            f"(sha256 {digest[:12]}..., expected {scenario.graph_digest[:12]}...); "
+            "build the scenario again to use the new file"
+        )
+    fit = (scenario.width, scenario.height) if scenario.fit_field else None
+    graph = roads.load(scenario.graph, fit)
+    if not fit and graph.extent != (scenario.width, scenario.height):
+        raise graphs.GraphError(
+            f"graph={scenario.graph!r}: its field is {graph.extent[0]:.6g} x "
+            f"{graph.extent[1]:.6g} m, the scenario says {scenario.width:.6g} x "
+            f"{scenario.height:.6g}; build the scenario again"
+        )
+    return graph
 
 
 @dataclass(frozen=True, eq=False)

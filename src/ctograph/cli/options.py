@@ -71,7 +71,13 @@ _PAPER = {field: f"--{alias}" for alias, field in ALIASES.items()}
 def _scenario_option(field: str) -> Opt:
     default = getattr(Scenario, field)
     if field == "graph":
-        kind, text = str, "'delaunay' or a GraphML file whose nodes carry x and y (model §1)"
+        kind, text = (
+            str,
+            (
+                "'delaunay', 'helsinki', or a road file: GraphML, OpenStreetMap (.osm, .osm.pbf, "
+                "...), SUMO .net.xml (model §1, docs/real-roads.md)"
+            ),
+        )
     else:
         constraint, note = CONSTRAINTS[field]
         if isinstance(constraint, Boolean):
@@ -88,7 +94,7 @@ def _scenario_option(field: str) -> Opt:
 
 
 #: One option per Scenario field, in the Scenario's field order.
-SCENARIO_OPTIONS = tuple(_scenario_option(f) for f in Scenario.field_names())
+SCENARIO_OPTIONS = tuple(_scenario_option(f) for f in Scenario.field_names() if f != "graph_digest")
 
 CONFIG_OPTION = Opt(
     "config",

@@ -17,6 +17,7 @@ from ctograph.cli.options import (
     scenario_overrides,
 )
 from ctograph.constraints import ConfigError
+from ctograph.units import describe
 
 __all__ = ["controllers", "run"]
 
@@ -97,6 +98,8 @@ def run(o) -> None:
         f"{spec.name}, seed {o.seed}, {scenario.n_steps} steps, "
         f"{result.n_plans} plans, {result.wall_seconds * 1e3:.1f} ms"
     )
+    for line in describe(scenario):
+        typer.echo(line)
     if o.save is not None:
         typer.echo(f"saved {o.save}")
     if o.snapshot is not None:

@@ -46,7 +46,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from ctograph.config import ALIASES, Scenario
+from ctograph.config import ALIASES, Scenario, resolve_paths
 from ctograph.constraints import ConfigError
 from ctograph.controllers import ControllerSpec
 from ctograph.experiments.published import BUILTIN_COMPARE, read_published
@@ -83,19 +83,21 @@ def _digest(text: str, n: int = _KEY_LEN) -> str:
 def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     """Stable identifier of one run: 16 hex digits of sha256(canonical JSON, seed).
 
-    The JSON holds every scenario field and the controller's name
-    (``algorithm``) and parameters. The same world, controller and seed give
-    the same key in every process and on every machine; any change of a
-    field, a controller parameter or the seed gives another key.
+    The JSON holds the scenario's :meth:`~ctograph.Scenario.identity` (its
+    fields; a road map by the digest of its content, not its path) and the
+    controller's name (``algorithm``) and parameters. The same world,
+    controller and seed give the same key in every process and on every
+    machine; any change of a field, of a map file's content, a controller
+    parameter or the seed gives another key.
     """
-    d = {**scenario.to_dict(), "algorithm": controller.name, "params": dict(controller.params)}
+    d = {**scenario.identity(), "algorithm": controller.name, "params": dict(controller.params)}
     text = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return _digest(f"{text}#seed={int(seed)}")
 
 
 def cell_key(scenario: Scenario) -> str:
     """Identifier of a configuration without its controller (12 hex digits)."""
-    return _digest(json.dumps(scenario.to_dict(), sort_keys=True, separators=(",", ":")), 12)
+    return _digest(json.dumps(scenario.identity(), sort_keys=True, separators=(",", ":")), 12)
 
 
 # -------------------------------------------------------------------- model
@@ -320,7 +322,7 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
     source : str
         Named at the start of every error message.
     root : Path, optional
-        Directory that a relative ``compare`` path is taken from.
+        Directory that a relative ``compare`` or ``graph`` path is taken from.
 
     Raises
     ------
@@ -349,8 +351,9 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
 
     compare = _parse_compare(data.get("compare"), root, fail)
     seeds = _parse_seeds(data.get("seeds"), fail)
-    base = _parse_base(data.get("base", {}), fail)
-    vary = _parse_vary(data.get("vary", {}), base, fail)
+    base_data, vary_data = _resolve_graph_paths(data.get("base", {}), data.get("vary", {}), root)
+    base = _parse_base(base_data, fail)
+    vary = _parse_vary(vary_data, base, fail)
     controllers = _parse_controllers(data.get("controllers"), base, fail)
     cells, sections = _expand(mode, base, vary)
     return Sweep(
@@ -365,6 +368,18 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
         cells=cells,
         sections=sections,
     )
+
+
+def _resolve_graph_paths(base, vary, root):
+    """``base`` and ``vary`` with relative graph paths taken from ``root`` (the file's folder)."""
+    if root is None:
+        return base, vary
+    if isinstance(base, dict):
+        base = resolve_paths(base, root)
+    if isinstance(vary, dict) and isinstance(vary.get("graph"), list):
+        graphs = [resolve_paths({"graph": g}, root)["graph"] for g in vary["graph"]]
+        vary = {**vary, "graph": graphs}
+    return base, vary
 
 
 def _parse_compare(value, root, fail):
@@ -449,7 +464,7 @@ def _prefixed(where: str, exc: ConfigError) -> str:
 def _parse_vary(value, base: Scenario, fail) -> tuple[tuple[str, tuple[Any, ...]], ...]:
     if not isinstance(value, dict):
         fail("vary: must be a table of field = [values]")
-    allowed = [f for f in Scenario.field_names() if f not in _CONTROLLER_FIELDS]
+    allowed = [f for f in Scenario.field_names() if f not in (*_CONTROLLER_FIELDS, "graph_digest")]
     out = []
     seen = set()
     for raw, values in value.items():

@@ -52,7 +52,9 @@ def draw_snapshot(result: RunResult, step: int | None = None, ax=None):
     ax.add_collection(
         LineCollection(g.xy[g.edges], colors="0.6", linewidths=1.0, zorder=1, label="roads")
     )
-    ax.scatter(g.xy[:, 0], g.xy[:, 1], s=8, c="0.45", zorder=2)
+    # on a real map the shape points of curved roads are vertices too: dot the junctions only
+    dots = g.degree != 2 if g.attribution or g.crs else slice(None)
+    ax.scatter(g.xy[dots, 0], g.xy[dots, 1], s=8, c="0.45", zorder=2)
     for x, y in obs:
         ax.add_patch(
             Circle((x, y), s.sensor_range, facecolor="tab:blue", alpha=0.12,
@@ -74,6 +76,9 @@ def draw_snapshot(result: RunResult, step: int | None = None, ax=None):
     ax.set_ylim(0, s.height)
     ax.set_aspect("equal")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    if g.attribution:  # owed to the map's data (e.g. OpenStreetMap's ODbL)
+        ax.text(0.01, 0.01, g.attribution, transform=ax.transAxes, fontsize=7, zorder=7,
+                bbox={"facecolor": "white", "alpha": 0.7, "linewidth": 0})  # fmt: skip
     return fig
 
 
