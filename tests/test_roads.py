@@ -616,3 +616,25 @@ def test_sweep_paths_relative_and_store_readable_after_the_file_moves(tmp_path, 
     assert np.isfinite(res.rho).all() and res.rho.shape == (2, 1, 2)
     rows = load(out)
     assert len(rows) == 4 and set(rows["graph_digest"]) == {sweep.base.graph_digest}
+
+
+def test_reports_of_a_sweep_on_a_shipped_map_credit_its_data(tmp_path):
+    from ctograph.experiments.markdown import to_markdown
+    from ctograph.experiments.results import Results
+    from ctograph.experiments.runner import run_sweep
+    from ctograph.experiments.sweep import parse_sweep
+    from ctograph.experiments.tables import map_credit
+
+    assert roads.shipped_attribution("helsinki") == "(c) OpenStreetMap contributors"
+    assert roads.shipped_attribution("delaunay") == roads.shipped_attribution(None) == ""
+    base = {"n_steps": 10, "n_targets": 5, "n_observers": 2}
+    spec = {"name": "s", "seeds": [0], "controllers": [{"name": "kmeans"}]}
+    on_map = parse_sweep({**spec, "base": {**base, "graph": "helsinki", "u_turns": False}})
+    mixed = parse_sweep({**spec, "base": base, "vary": {"graph": ["delaunay", "helsinki"]}})
+    plain = parse_sweep({**spec, "base": base})
+    credit = "Map data (c) OpenStreetMap contributors (ODbL)"
+    assert map_credit(on_map) == map_credit(mixed) == credit and map_credit(plain) == ""
+    for sweep, credited in ((on_map, True), (plain, False)):
+        out = tmp_path / sweep.base.graph
+        run_sweep(sweep, out, jobs=1, quiet=True)
+        assert (credit in to_markdown(Results.from_store(out))) is credited

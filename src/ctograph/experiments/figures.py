@@ -7,6 +7,9 @@
   seeds) and the start-aware rho*-start as a dotted grey one.
 - ``figures/paired.png``: the paired differences of adjacent controllers with
   their 95 % intervals, one panel per section.
+
+Both carry the credit that a shipped map's data requires (``--graph helsinki``:
+"(c) OpenStreetMap contributors") when one of the sweep's worlds is on it.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 from ctograph.experiments.published import published_lookup
 from ctograph.experiments.results import Results
 from ctograph.experiments.summary import paired_rows
-from ctograph.experiments.tables import section_title, value_text
+from ctograph.experiments.tables import map_credit, section_title, value_text
 
 __all__ = ["plot_all", "plot_paired", "plot_section"]
 
@@ -51,6 +54,13 @@ def _x_axis(ax, x: np.ndarray, values, labels) -> None:
         ax.minorticks_off()
     order = np.argsort(x, kind="stable")
     ax.set_xticks(x[order], [value_text(values[i]) for i in order])
+
+
+def _credit(fig, sweep) -> None:
+    """The map data's attribution in the figure's corner, if a world is on a shipped map."""
+    credit = map_credit(sweep)
+    if credit:
+        fig.text(0.005, 0.005, credit, fontsize=6, color="0.35")
 
 
 def plot_section(results: Results, section, path) -> Path:
@@ -98,6 +108,7 @@ def plot_section(results: Results, section, path) -> Path:
     ax.set_title(f"{sweep.name}: rho vs {section.parameter} (mean ± sd, {len(sweep.seeds)} seeds)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2 if lookup else 1)
+    _credit(fig, sweep)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
@@ -148,6 +159,7 @@ def plot_paired(results: Results, path) -> Path | None:
         f"{sweep.name}: paired differences on identical worlds"
         + (" (dashed: paper)" if sweep.compare else "")
     )
+    _credit(fig, sweep)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)

@@ -18,6 +18,7 @@ from ctograph.experiments.tables import (
     base_text,
     build_tables,
     controllers_text,
+    map_credit,
     ranking_text,
     seeds_text,
 )
@@ -98,6 +99,8 @@ def to_markdown(results: Results) -> str:
         f"- Base: `{base_text(sweep)}`",
         f"- Controllers: {controllers_text(sweep)}",
     ]
+    if map_credit(sweep):
+        out.append(f"- {map_credit(sweep)}.")
     if tables.paper:
         out.append(f"- paper: the published values ({sweep.compare}); diff = ours − paper.")
     if len(sweep.controllers) > 1:

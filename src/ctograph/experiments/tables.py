@@ -29,6 +29,7 @@ from ctograph.experiments.summary import (
     table_rows,
 )
 from ctograph.experiments.sweep import Sweep
+from ctograph.roads import shipped_attribution
 
 __all__ = [
     "MARK_ORDER",
@@ -43,6 +44,7 @@ __all__ = [
     "Tables",
     "base_text",
     "build_tables",
+    "map_credit",
     "controllers_text",
     "ranking_text",
     "section_title",
@@ -270,6 +272,12 @@ def seeds_text(seeds: tuple[int, ...]) -> str:
     if len(seeds) > 1 and seeds == tuple(range(seeds[0], seeds[0] + len(seeds))):
         return f"{len(seeds)} seeds ({seeds[0]}..{seeds[-1]})"
     return f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''} ({', '.join(map(str, seeds))})"
+
+
+def map_credit(sweep: Sweep) -> str:
+    """The credit a shipped map's data requires, if a world of the sweep is on one; else ``""``."""
+    credits = sorted({shipped_attribution(cell.scenario.graph) for cell in sweep.cells} - {""})
+    return "Map data " + "; ".join(credits) + " (ODbL)" if credits else ""
 
 
 def base_text(sweep: Sweep) -> str:

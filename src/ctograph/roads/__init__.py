@@ -45,6 +45,7 @@ __all__ = [
     "kind_of",
     "load",
     "read_network",
+    "shipped_attribution",
     "shipped_path",
     "source_digest",
     "write_graphml",
@@ -52,6 +53,9 @@ __all__ = [
 
 #: Road maps shipped in ``ctograph/data/roads`` (see its README.md for sources and licence).
 SHIPPED = {"helsinki": "helsinki.graphml.gz"}
+
+#: What the data of each shipped map requires every figure and result made from it to credit.
+SHIPPED_ATTRIBUTION = {"helsinki": "(c) OpenStreetMap contributors"}
 
 #: File name endings -> kind of road file, longest first.
 KINDS = (
@@ -80,6 +84,11 @@ def kind_of(path) -> str:
     """``"graphml"``, ``"osm"`` or ``"sumo"``, by the file's name (GraphML if unknown)."""
     name = Path(path).name.lower()
     return next((kind for end, kind in KINDS if name.endswith(end)), "graphml")
+
+
+def shipped_attribution(graph) -> str:
+    """The credit owed to a shipped map's data; ``""`` for any other graph spec."""
+    return SHIPPED_ATTRIBUTION.get(graph, "") if isinstance(graph, str) else ""
 
 
 def shipped_path(name: str) -> Path:
