@@ -24,6 +24,7 @@ from ctograph.cli.outputs import (
     render_progress,
 )
 from ctograph.constraints import ConfigError
+from ctograph.units import describe
 
 __all__ = ["controllers", "run"]
 
@@ -129,6 +130,8 @@ def run(o) -> None:
         f"{spec.name}, seed {o.seed}, {scenario.n_steps} steps, "
         f"{result.n_plans} plans, {result.wall_seconds * 1e3:.1f} ms"
     )
+    for line in describe(scenario):
+        typer.echo(line)
     if o.save is not None:
         typer.echo(f"saved {o.save}")
     for label, path in (("snapshot", o.snapshot), ("trace", o.trace), ("plot", o.plot),

@@ -74,12 +74,19 @@ class MapScene:
             LineCollection(g.xy[g.edges], colors=ROAD_COLOUR, linewidths=1.0, zorder=1,
                            label="roads")
         )  # fmt: skip
-        ax.scatter(g.xy[:, 0], g.xy[:, 1], s=8, c="0.45", zorder=2)
+        real_map = bool(g.attribution or g.crs)
+        # on a real map the shape points of curved roads are vertices too: dot the junctions only
+        dots = g.degree != 2 if real_map else slice(None)
+        ax.scatter(g.xy[dots, 0], g.xy[dots, 1], s=8, c="0.45", zorder=2)
         ax.set_xlim(0, s.width)
         ax.set_ylim(0, s.height)
         ax.set_aspect("equal")
-        ax.set_xlabel("x (field units)")
-        ax.set_ylabel("y (field units)")
+        unit = "m" if real_map else "field units"
+        ax.set_xlabel(f"x ({unit})")
+        ax.set_ylabel(f"y ({unit})")
+        if g.attribution:  # owed to the map's data (e.g. OpenStreetMap's ODbL)
+            ax.text(0.01, 0.01, g.attribution, transform=ax.transAxes, fontsize=7, zorder=7,
+                    bbox={"facecolor": "white", "alpha": 0.7, "linewidth": 0})  # fmt: skip
         n = s.n_observers
         start = result.observers[0]
         diameter = np.full(n, 2.0 * s.sensor_range)
