@@ -93,7 +93,7 @@ def test_a_run_on_a_graphml_file_loads_without_the_file(tmp_path):
     g.add_edges_from([(0, 1), (1, 2), (2, 3), (3, 0)])
     gml = tmp_path / "roads.graphml"
     nx.write_graphml(g, gml)
-    s = Scenario(n_steps=15, graph=str(gml), width=100, height=100)
+    s = Scenario(n_steps=15, graph=str(gml), width=100, height=100, fit_field=True)
     r = ctograph.simulate(s, "random", seed=1, record=True)
     path = write_trace(r, tmp_path / "run.csv")
     gml.unlink()

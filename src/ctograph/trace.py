@@ -230,9 +230,11 @@ def _scenario(data: dict):
     from ctograph.config import Scenario
 
     graph = data.get("graph", "delaunay")
-    if graph != "delaunay" and not Path(graph).is_file():
-        # the run's GraphML file need not exist here: its graph is stored in the file
-        scenario = Scenario.from_dict({**data, "graph": "delaunay"}, "the run's scenario")
+    if graph != "delaunay" and not data.get("graph_digest") and not Path(graph).is_file():
+        # the run's road file need not exist here: its graph is stored in the file (a
+        # scenario with the map's digest is taken as it is, without reading the map)
+        plain = {k: v for k, v in data.items() if k not in ("graph", "graph_digest")}
+        scenario = Scenario.from_dict(plain, "the run's scenario")
         object.__setattr__(scenario, "graph", graph)
         return scenario
     return Scenario.from_dict(data, "the run's scenario")
