@@ -170,8 +170,8 @@ def central_observation_space(opts: EnvOptions) -> spaces.Space:
         parts["local"] = spaces.Box(-1.0, 1.0, (n, k, 3), F32)
     if opts.observation == "dict":
         return spaces.Dict(parts)
-    low = np.concatenate([p.low.ravel() for p in parts.values()])
-    high = np.concatenate([p.high.ravel() for p in parts.values()])
+    low = np.concatenate([p.low.ravel() for p in parts.values()]).astype(F32)
+    high = np.concatenate([p.high.ravel() for p in parts.values()]).astype(F32)
     return spaces.Box(low, high, dtype=F32)
 
 
@@ -216,8 +216,8 @@ def agent_observation_space(opts: EnvOptions) -> spaces.Box:
     nearest within ``comm_radius`` R, padded with zeros (offsets over R).
     """
     kt, ko, _, _ = _agent_view(opts)
-    low = np.concatenate([np.zeros(5), np.tile([-1.0, -1.0, 0.0], kt + ko)])
-    high = np.ones(5 + 3 * (kt + ko))
+    low = np.concatenate([np.zeros(5), np.tile([-1.0, -1.0, 0.0], kt + ko)]).astype(F32)
+    high = np.ones(5 + 3 * (kt + ko), dtype=F32)
     return spaces.Box(low, high, dtype=F32)
 
 

@@ -157,7 +157,9 @@ class VectorCTO(VectorEnv):
         terminated = np.zeros(self.num_envs, dtype=bool)
         with np.errstate(invalid="ignore", divide="ignore"):
             rho = np.where(active, w.totals / t / self.scenario.n_targets, 0.0)
-        infos = {"t": t, "_t": np.ones(self.num_envs, dtype=bool), "rho": rho, "_rho": active}
+        infos = {"t": t, "_t": np.ones(self.num_envs, dtype=bool)}
+        if active.any():
+            infos["rho"], infos["_rho"] = rho, active
         if reset_now.any():
             infos["seed"], infos["_seed"] = seeds, reset_now
         rewards = self._rewards.copy()
@@ -186,8 +188,10 @@ class VectorCTO(VectorEnv):
         for b in ended:
             seeds[b] = self._load(b, None)
         infos["t"] = np.where(truncated, 0, infos["t"])
-        infos["rho"] = np.where(truncated, 0.0, infos["rho"])
-        infos["_rho"] = infos["_rho"] & ~truncated
+        going_on = infos.pop("_rho") & ~truncated
+        rho = infos.pop("rho")
+        if going_on.any():
+            infos["rho"], infos["_rho"] = np.where(going_on, rho, 0.0), going_on
         infos.update(final_obs=final_obs, _final_obs=truncated.copy(), final_info=final_info,
                      _final_info=truncated.copy(), seed=seeds, _seed=truncated.copy())  # fmt: skip
         self._autoreset[:] = False
