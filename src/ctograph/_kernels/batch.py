@@ -135,3 +135,6 @@ def _step_worlds(worlds, graphs, rules, commands, active, steps, n_steps, reward
 
 #: The batched step, compiled with ``parallel=True`` and cached on disk.
 step_worlds_nb = njit(parallel=True, **JIT_OPTIONS)(_step_worlds)
+#: The same step in the calling thread alone (``prange`` is ``range``): no thread pool to
+#: wake, which costs more than it saves for a few worlds or on a loaded machine.
+step_worlds_serial_nb = njit(**JIT_OPTIONS)(_step_worlds)

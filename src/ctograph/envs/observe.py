@@ -156,8 +156,14 @@ def central_observation_space(opts: EnvOptions) -> spaces.Space:
     A ``Dict`` of ``observers`` (N, 2), ``destinations`` (N, 2), ``targets``
     (M, 2), ``time`` (1,) (t / T) and, with ``local=K`` > 0, ``local`` (N, K, 3)
     (each observer's K nearest targets, :func:`nearest`); or all of them
-    flattened, in that order, into one Box (``observation="flat"``).
+    flattened, in that order, into one Box (``observation="flat"``); or the N
+    observer agents' observations, a Box (N, D) (``observation="agents"``,
+    :func:`agent_observation_space`).
     """
+    if opts.observation == "agents":
+        one = agent_observation_space(opts)
+        n = opts.scenario.n_observers
+        return spaces.Box(np.tile(one.low, (n, 1)), np.tile(one.high, (n, 1)), dtype=F32)
     s = opts.scenario
     n, m, k = s.n_observers, s.n_targets, opts.local
     parts = {
@@ -181,6 +187,8 @@ def _unit(xy: np.ndarray, s) -> np.ndarray:
 
 def central_observations(opts: EnvOptions, observers, dest, targets, t) -> dict | np.ndarray:
     """The central observations of B worlds (leading axis B; ``t`` (B,) steps done)."""
+    if opts.observation == "agents":
+        return agent_observations(opts, observers, dest, targets, t)
     s = opts.scenario
     b = observers.shape[0]
     parts = {

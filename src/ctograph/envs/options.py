@@ -14,7 +14,15 @@ from dataclasses import dataclass, fields
 from ctograph.config import MAX_OBSERVERS, MAX_TARGETS, Scenario
 from ctograph.constraints import ConfigError, Interval, Options, check
 
-__all__ = ["ACTIONS", "EnvOptions", "OPTION_CONSTRAINTS", "env_options", "scenario_of"]
+__all__ = [
+    "ACTIONS",
+    "EnvOptions",
+    "OPTION_CONSTRAINTS",
+    "VIEW_OPTIONS",
+    "env_options",
+    "scenario_of",
+    "view_options",
+]
 
 #: How an action becomes the observers' destinations: ``unit`` [-1, 1]^2 scaled to the
 #: field; ``field`` destinations in field units; ``offset`` [-1, 1]^2 times the distance
@@ -22,10 +30,15 @@ __all__ = ["ACTIONS", "EnvOptions", "OPTION_CONSTRAINTS", "env_options", "scenar
 ACTIONS = ("unit", "field", "offset")
 #: Most worlds of one vector environment: B x (N + M) states and B x T counts in memory.
 MAX_ENVS = 1_000_000
+#: The options that say what an observer agent sees.
+VIEW_OPTIONS = ("view", "comm_radius", "seen_targets", "seen_observers")
 
 OPTION_CONSTRAINTS = {
     "actions": (Options(ACTIONS), "how an action becomes destinations, docs/rl.md"),
-    "observation": (Options(("dict", "flat")), "a Dict of arrays, or one flat Box"),
+    "observation": (
+        Options(("dict", "flat", "agents")),
+        "a Dict of arrays, one flat Box, or the N observer agents' observations",
+    ),
     "local": (
         Interval(int, 0, MAX_TARGETS, why="at most the targets there can be"),
         "nearest targets per observer in the central observation, 0 for none",
@@ -108,3 +121,14 @@ def env_options(scenario=None, **options) -> EnvOptions:
         constraint, note = OPTION_CONSTRAINTS[name]
         out[name] = check(name, value, constraint, note)
     return EnvOptions(scenario_of(scenario), **out)
+
+
+def view_options(view: Mapping) -> dict:
+    """``view`` if it holds only :data:`VIEW_OPTIONS` (checked later by :func:`env_options`)."""
+    for name in view:
+        if name not in VIEW_OPTIONS:
+            raise ConfigError(
+                f"{name}: not an option of this environment (allowed besides its named "
+                f"ones: {', '.join(VIEW_OPTIONS)})"
+            )
+    return dict(view)

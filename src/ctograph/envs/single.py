@@ -14,7 +14,7 @@ import numpy as np
 
 from ctograph import __version__, metric
 from ctograph.envs import observe
-from ctograph.envs.options import env_options
+from ctograph.envs.options import env_options, view_options
 from ctograph.result import RunResult
 from ctograph.simulation import Simulation
 
@@ -81,13 +81,16 @@ class CTOEnv(gym.Env):
         exact, what :class:`ControllerPolicy` needs to reproduce a controller
         bit for bit), ``offset`` [-1, 1] times one env step's flight, from
         where each observer is.
-    observation : {"dict", "flat"}, default "dict"
-        A ``Dict`` of float32 arrays, or one flat float32 Box
-        (:func:`observe.central_observation_space`).
+    observation : {"dict", "flat", "agents"}, default "dict"
+        A ``Dict`` of float32 arrays, one flat float32 Box, or the N observer
+        agents' observations as one (N, D) Box (:func:`observe.central_observation_space`).
     local : int, default 0
         K > 0 adds each observer's K nearest targets to the observation.
     render_mode : {None, "rgb_array"}
         ``"rgb_array"``: :meth:`render` returns the Figure-1 picture, (H, W, 3) uint8.
+    **view
+        ``view``, ``comm_radius``, ``seen_targets``, ``seen_observers``: what an
+        observer agent sees, for ``observation="agents"`` (as :class:`CTOParallelEnv`).
 
     Notes
     -----
@@ -104,10 +107,10 @@ class CTOEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
 
     def __init__(self, scenario=None, *, actions="unit", observation="dict", local=0,
-                 render_mode=None):  # fmt: skip
+                 render_mode=None, **view):  # fmt: skip
         self.options = env_options(
             scenario, actions=actions, observation=observation, local=local,
-            render_mode=render_mode,
+            render_mode=render_mode, **view_options(view),
         )  # fmt: skip
         self.scenario = self.options.scenario
         self.render_mode = self.options.render_mode

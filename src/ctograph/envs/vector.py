@@ -19,12 +19,16 @@ from gymnasium.vector.utils import batch_space
 
 from ctograph._kernels.state import STEP
 from ctograph.envs import observe
-from ctograph.envs.options import env_options
+from ctograph.envs.options import env_options, view_options
 from ctograph.envs.single import SEED_BOUND
 from ctograph.envs.worlds import ENGINES, WorldBatch
 from ctograph.world import World
 
-__all__ = ["VectorCTO"]
+__all__ = ["PARALLEL_MIN_WORLDS", "VectorCTO"]
+
+#: Below this many worlds a step runs in the calling thread alone by default: waking
+#: numba's thread pool costs more than the parallel part saves (docs/performance.md).
+PARALLEL_MIN_WORLDS = 64
 
 
 class VectorCTO(VectorEnv):
@@ -36,7 +40,7 @@ class VectorCTO(VectorEnv):
         B, the number of worlds.
     scenario : Scenario or mapping, optional
         The world of every copy; the model's defaults if omitted.
-    actions, observation, local
+    actions, observation, local, **view
         As :class:`~ctograph.envs.CTOEnv`; actions have shape (B, N, 2).
     autoreset_mode : {"NextStep", "SameStep"}, default "NextStep"
         Gymnasium's autoreset modes (``metadata["autoreset_mode"]``). NextStep:
@@ -45,6 +49,10 @@ class VectorCTO(VectorEnv):
         observation and info in ``info["final_obs"]`` and ``info["final_info"]``.
     engine : {"numba", "numpy"}, default "numba"
         The compiled batched kernel, or its NumPy twin (the reference).
+    threads : int, optional
+        Threads a step runs on, at most numba's; default: numba's number of
+        threads (``numba.set_num_threads``) from :data:`PARALLEL_MIN_WORLDS`
+        worlds on, else 1 (the calling thread).
 
     Notes
     -----
@@ -54,15 +62,16 @@ class VectorCTO(VectorEnv):
     observations, rewards and infos equal those of a ``SyncVectorEnv`` of B
     ``CTOEnv``, bit for bit. Info: ``t`` (steps done), ``rho`` (of the steps
     done, masked out for a world just reset) and ``seed`` (for a world just
-    reset), each with its ``_key`` mask. The number of threads is numba's
-    (``numba.set_num_threads``); the numbers do not depend on it.
+    reset), each with its ``_key`` mask. The numbers do not depend on the
+    number of threads.
     """
 
     def __init__(self, num_envs=1, scenario=None, *, actions="unit", observation="dict",
-                 local=0, autoreset_mode="NextStep", engine="numba"):  # fmt: skip
+                 local=0, autoreset_mode="NextStep", engine="numba", threads=None,
+                 **view):  # fmt: skip
         self.options = opts = env_options(
             scenario, actions=actions, observation=observation, local=local,
-            num_envs=num_envs, autoreset_mode=autoreset_mode,
+            num_envs=num_envs, autoreset_mode=autoreset_mode, **view_options(view),
         )  # fmt: skip
         if engine not in ENGINES:
             from ctograph.constraints import ConfigError
@@ -78,12 +87,24 @@ class VectorCTO(VectorEnv):
         self.metadata = {"autoreset_mode": self.autoreset_mode, "render_modes": []}
         self.render_mode = None
         self.batch = WorldBatch(self.scenario, b, engine)
+        self.threads = self._threads(threads)
         n = self.scenario.n_observers
         self._rngs: list[np.random.Generator | None] = [None] * b
         self._commands = np.zeros((b, n, 2))
         self._rewards = np.zeros(b)
         self._autoreset = np.zeros(b, dtype=bool)
         self._loaded = False
+
+    def _threads(self, threads) -> int:
+        if threads is None:
+            if self.num_envs < PARALLEL_MIN_WORLDS:
+                return 1
+            return max(1, min(self.num_envs, numba.get_num_threads()))
+        from ctograph.constraints import Interval, check
+
+        limit = numba.config.NUMBA_NUM_THREADS
+        why = f"numba's threads on this machine (NUMBA_NUM_THREADS={limit})"
+        return check("threads", threads, Interval(int, 1, limit, why=why), "threads of a step")
 
     # ------------------------------------------------------------------ worlds
     def _seeds(self, seed) -> list:
@@ -150,7 +171,7 @@ class VectorCTO(VectorEnv):
         self._rewards[:] = 0.0
         self.batch.step(
             self._commands, active, self.options.steps_per_command, self._rewards,
-            n_chunks=min(self.num_envs, numba.get_num_threads()),
+            n_chunks=self.threads,
         )  # fmt: skip
         t = w.clock[:, STEP].copy()
         truncated = active & (t >= n_steps)

@@ -28,16 +28,17 @@ __all__ = ["ENGINES", "WorldBatch", "step_worlds_np"]
 #: ``numba``: the compiled batched kernel; ``numpy``: its NumPy twin, world by world.
 ENGINES = ("numba", "numpy")
 
-_STEP_WORLDS = None
+_STEP_WORLDS: dict[bool, FastCall] = {}
 
 
-def _compiled():
-    global _STEP_WORLDS
-    if _STEP_WORLDS is None:
-        from ctograph._kernels.batch import step_worlds_nb
+def _compiled(parallel: bool) -> FastCall:
+    fast = _STEP_WORLDS.get(parallel)
+    if fast is None:
+        from ctograph._kernels.batch import step_worlds_nb, step_worlds_serial_nb
 
-        _STEP_WORLDS = FastCall(step_worlds_nb)
-    return _STEP_WORLDS
+        kernel = step_worlds_nb if parallel else step_worlds_serial_nb
+        fast = _STEP_WORLDS[parallel] = FastCall(kernel)
+    return fast
 
 
 def _row_state(worlds: Worlds, b: int) -> State:
@@ -195,6 +196,8 @@ class WorldBatch:
 
         ``commands`` (B, N, 2) float64 C-contiguous and ``rewards`` (B,) float64
         must be the same arrays on every call (their layout is taken once).
+        ``n_chunks`` > 1 runs the parallel kernel over that many chunks; 1 the
+        serial one, in the calling thread.
         """
         args = (self.worlds, self.graphs, self.rules, commands, active, int(steps),
                 int(self.scenario.n_steps), rewards)  # fmt: skip
@@ -203,7 +206,7 @@ class WorldBatch:
             return
         if self._layout is None:
             self._layout = layout((*args, 1))
-        _compiled().call(self._layout, *args, int(n_chunks))
+        _compiled(n_chunks > 1).call(self._layout, *args, int(n_chunks))
 
     def view(self, b: int, rng: np.random.Generator | None = None) -> StateView:
         """The read-only :class:`StateView` of world ``b``, as ``Simulation.state`` gives it."""
