@@ -62,6 +62,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     t.add_argument("--batch-size", type=int, default=2048)
     t.add_argument("--epochs", type=int, default=4)
     t.add_argument("--lr", type=float, default=3e-4)
+    t.add_argument("--lr-schedule", choices=("constant", "linear"), default="linear",
+                   help="linear: decay to 0 over --timesteps")  # fmt: skip
+    t.add_argument("--best-window", type=int, default=4,
+                   help="save best.zip on the mean rho of this many last curve rows")  # fmt: skip
     t.add_argument("--gamma", type=float, default=0.95)
     t.add_argument("--hidden", type=int, default=128, help="units of the two hidden layers")
     t.add_argument("--seed", type=int, default=0)
@@ -77,8 +81,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     r.add_argument("--run", type=Path, required=True, help="a training run's directory")
     r.add_argument("--figure", type=Path, required=True, help="the learning curve, PNG")
     r.add_argument("--baselines", type=Path, default=None, help="cached rho per seed (JSON)")
+    r.add_argument("--label", default="PPO, this run", help="the run's curve in the figure")
+    r.add_argument("--compare", action="append", default=[], metavar="LABEL=CURVE.csv",
+                   help="another run's curve.csv drawn beside it")  # fmt: skip
     args = p.parse_args(argv)
-    for name in ("timesteps", "worlds", "n_steps", "batch_size", "epochs", "hidden", "seeds"):
+    names = ("timesteps", "worlds", "n_steps", "batch_size", "epochs", "hidden", "seeds",
+             "best_window")  # fmt: skip
+    for name in names:
         value = getattr(args, name, None)
         if value is not None and value < 1:
             p.error(f"--{name.replace('_', '-')}={value}: must be >= 1")
@@ -196,7 +205,13 @@ def agent_vec_env(vec: VectorCTO):
 
 
 def train(args) -> Path:
-    """Train, writing ``policy.zip``, ``curve.csv`` and ``config.json`` into ``args.out``."""
+    """Train, writing ``policy.zip``, ``best.zip``, ``curve.csv`` and ``config.json``.
+
+    ``policy.zip`` is the policy at the end; ``best.zip`` the one after the
+    rollout with the best mean rho over the last ``--best-window`` curve rows,
+    which are episodes of the training worlds (seeds from :data:`TRAIN_SEED`
+    on), never the evaluation seeds.
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -210,6 +225,7 @@ def train(args) -> Path:
     n = world.n_observers
     started = time.perf_counter()
     rows = []
+    best = {"rho": -1.0, "agent_steps": 0}
 
     class Curve(BaseCallback):
         """The rho of the episodes ended in each rollout, and a wall-clock stop."""
@@ -229,27 +245,46 @@ def train(args) -> Path:
                 row = (self.num_timesteps, time.perf_counter() - started,
                        float(np.mean(self.ended)), len(self.ended))  # fmt: skip
                 rows.append(row)
+                write_curve(out / "curve.csv", rows)
                 print(f"{row[0]:>11,} agent steps  {row[1]:7.0f} s  rho {row[2]:.4f} "
                       f"({row[3]} episodes)", flush=True)  # fmt: skip
                 self.ended = []
+                recent = float(np.mean([r[2] for r in rows[-args.best_window :]]))
+                if len(rows) >= args.best_window and recent > best["rho"]:
+                    best.update(rho=recent, agent_steps=self.num_timesteps)
+                    self.model.save(str(out / "best.zip"))
 
     model = PPO(
         "MlpPolicy", env, n_steps=args.n_steps, batch_size=args.batch_size,
-        n_epochs=args.epochs, learning_rate=args.lr, gamma=args.gamma, gae_lambda=0.95,
+        n_epochs=args.epochs, learning_rate=learning_rate(args), gamma=args.gamma, gae_lambda=0.95,
         policy_kwargs={"net_arch": [args.hidden, args.hidden], "log_std_init": -0.5},
         seed=args.seed, device="cpu", verbose=0,
     )  # fmt: skip
     model.learn(total_timesteps=args.timesteps, callback=Curve())
     model.save(str(out / "policy.zip"))
-    with open(out / "curve.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["agent_steps", "seconds", "rho", "episodes"])
-        w.writerows(rows)
+    write_curve(out / "curve.csv", rows)
     config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
-    config.update(env=ENV_OPTIONS, seconds=time.perf_counter() - started,
+    if not (out / "best.zip").is_file():
+        model.save(str(out / "best.zip"))
+    config.update(env=ENV_OPTIONS, seconds=time.perf_counter() - started, best=best,
                   agent_steps=int(model.num_timesteps), torch=torch.__version__)  # fmt: skip
     (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     return out / "policy.zip"
+
+
+def write_curve(path: Path, rows) -> None:
+    """The learning curve so far: agent steps, seconds, mean rho, episodes per row."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["agent_steps", "seconds", "rho", "episodes"])
+        w.writerows(rows)
+
+
+def learning_rate(args):
+    """The learning rate, or SB3's schedule of it (a function of the progress left, 1 -> 0)."""
+    if args.lr_schedule == "constant":
+        return args.lr
+    return lambda progress_left: args.lr * progress_left
 
 
 # --------------------------------------------------------------------- report
@@ -261,35 +296,50 @@ def report(args) -> str:
     import matplotlib.pyplot as plt
 
     world = scenario()
-    ppo = evaluate(sb3_policy(args.run / "policy.zip"), EVAL_SEEDS, world)
+    policies = {"best": "best.zip", "final": "policy.zip"}
+    ppo = {k: evaluate(sb3_policy(args.run / f), EVAL_SEEDS, world) for k, f in policies.items()}
     if args.baselines is not None and args.baselines.is_file():
         base = json.loads(args.baselines.read_text())
     else:
         base = baseline_rhos(EVAL_SEEDS, world)
         if args.baselines is not None:
             args.baselines.write_text(json.dumps(base) + "\n")
-    lines = ["| controller | mean rho | PPO - controller | 95 % interval |", "|---|---|---|---|"]
-    lines.append(f"| PPO (shared, this run) | {ppo.mean():.4f} | | |")
+    lines = ["| controller | mean rho | PPO best - it, 95 % interval | PPO final - it, 95 % "
+             "interval |", "|---|---|---|---|"]  # fmt: skip
+    for name in ("best", "final"):
+        lines.append(f"| PPO, {name} policy | {ppo[name].mean():.4f} | | |")
     for name in BASELINES:
-        d, lo, hi = paired(ppo, base[name])
-        lines.append(f"| {name} | {np.mean(base[name]):.4f} | {d:+.4f} | [{lo:+.4f}, {hi:+.4f}] |")
-    with open(args.run / "curve.csv") as f:
-        rows = list(csv.DictReader(f))
-    x = np.array([float(r["agent_steps"]) for r in rows]) / world.n_observers
-    y = np.array([float(r["rho"]) for r in rows])
+        cells = []
+        for which in ("best", "final"):
+            d, lo, hi = paired(ppo[which], base[name])
+            cells.append(f"{d:+.4f} [{lo:+.4f}, {hi:+.4f}]")
+        lines.append(f"| {name} | {np.mean(base[name]):.4f} | {cells[0]} | {cells[1]} |")
+    curves = [(args.label, args.run / "curve.csv")]
+    for item in args.compare:
+        label, sep, path = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--compare={item!r}: must be LABEL=CURVE.csv")
+        curves.append((label, Path(path)))
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    ax.plot(x * steps_per_env_step(world) / 1e6, y, lw=1.2, label="PPO, training episodes")
+    for label, path in curves:
+        with open(path) as f:
+            rows = list(csv.DictReader(f))
+        x = np.array([float(r["agent_steps"]) for r in rows]) / world.n_observers
+        y = np.array([float(r["rho"]) for r in rows])
+        ax.plot(x * steps_per_env_step(world) / 1e6, y, lw=1.0, label=label)
     for name, style in zip(BASELINES, ("--", ":", "-.", (0, (1, 3)), (0, (5, 2))), strict=True):
         ax.axhline(np.mean(base[name]), color="0.35", ls=style, lw=0.9, label=name)
     ax.set_xlabel("simulated world-steps (millions)")
-    ax.set_ylabel("rho of the episode")
+    ax.set_ylabel("rho of the training episodes (mean of 16)")
     ax.set_ylim(0, 1)
     ax.set_title("Shared PPO policy, base configuration (N=12, M=24)", fontsize=10)
     ax.legend(fontsize=7, loc="lower right", ncol=2)
     fig.tight_layout()
     fig.savefig(args.figure)
     plt.close(fig)
-    (args.run / "eval.json").write_text(json.dumps({"ppo": ppo.tolist(), **base}) + "\n")
+    (args.run / "eval.json").write_text(
+        json.dumps({**{f"ppo_{k}": v.tolist() for k, v in ppo.items()}, **base}) + "\n"
+    )
     return "\n".join(lines)
 
 

@@ -85,7 +85,7 @@ def test_training_smoke(script, tmp_path):
     script.main(["train", "--timesteps", "600", "--worlds", "2", "--n-steps", "16",
                  "--batch-size", "64", "--epochs", "1", "--hidden", "8", "--n-steps-world",
                  "40", "--out", str(out)])  # fmt: skip
-    assert (out / "policy.zip").is_file() and (out / "config.json").is_file()
+    assert all((out / f).is_file() for f in ("policy.zip", "best.zip", "config.json", "curve.csv"))
     policy = script.sb3_policy(out / "policy.zip")
     rho = script.evaluate(policy, (0, 1), ctograph.Scenario(n_steps=20))
     assert rho.shape == (2,) and ((0 <= rho) & (rho <= 1)).all()
