@@ -155,7 +155,7 @@ def mpe(repeats: int, quick: bool) -> dict:
         return {"installed": False, "reason": str(exc)}
     import mpe2
 
-    k = 300 if quick else 2000
+    k = 100 if quick else 500
     env = simple_spread_v4.parallel_env(N=12, max_cycles=10**9, continuous_actions=True)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
