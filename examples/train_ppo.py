@@ -74,6 +74,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     t.add_argument("--out", type=Path, required=True, help="directory for policy.zip, curve.csv")
     e = sub.add_parser("evaluate", help="rho on the seeds of Table 1")
     e.add_argument("--policy", required=True, help="a policy.zip, or 'random'")
+    e.add_argument("--sampled", action="store_true", help="draw actions as in training")
     e.add_argument("--seeds", type=int, default=len(EVAL_SEEDS), help="seeds 0..n-1")
     e.add_argument("--n-steps-world", type=int, default=None, help="T (default: the model's)")
     e.add_argument("--json", type=Path, default=None, help="write rho per seed here")
@@ -120,15 +121,21 @@ def random_policy(seed: int = 0):
     return lambda obs: rng.uniform(-1.0, 1.0, size=(*obs.shape[:2], 2)).astype(np.float32)
 
 
-def sb3_policy(path: Path):
-    """The trained policy, deterministic (the mean action)."""
+def sb3_policy(path: Path, sampled: bool = False, seed: int = 0):
+    """The trained policy: its mean action, or (``sampled``) actions drawn as in training.
+
+    Sampled actions come from torch's generator, seeded with ``seed`` here, so an
+    evaluation is fixed by (policy, seeds, ``seed``).
+    """
+    import torch
     from stable_baselines3 import PPO
 
     model = PPO.load(str(path), device="cpu")
+    torch.manual_seed(seed)
 
     def act(obs):
         b, n, d = obs.shape
-        action, _ = model.predict(obs.reshape(b * n, d), deterministic=True)
+        action, _ = model.predict(obs.reshape(b * n, d), deterministic=not sampled)
         return action.reshape(b, n, 2)
 
     return act
@@ -296,21 +303,34 @@ def report(args) -> str:
     import matplotlib.pyplot as plt
 
     world = scenario()
-    policies = {"best": "best.zip", "final": "policy.zip"}
-    ppo = {k: evaluate(sb3_policy(args.run / f), EVAL_SEEDS, world) for k, f in policies.items()}
+    policies = {  # name: (file, sampled)
+        "best, sampled": ("best.zip", True),
+        "final, sampled": ("policy.zip", True),
+        "best, mean action": ("best.zip", False),
+        "final, mean action": ("policy.zip", False),
+    }
+    ppo = {
+        k: evaluate(sb3_policy(args.run / f, sampled), EVAL_SEEDS, world)
+        for k, (f, sampled) in policies.items()
+    }
     if args.baselines is not None and args.baselines.is_file():
         base = json.loads(args.baselines.read_text())
     else:
         base = baseline_rhos(EVAL_SEEDS, world)
         if args.baselines is not None:
             args.baselines.write_text(json.dumps(base) + "\n")
-    lines = ["| controller | mean rho | PPO best - it, 95 % interval | PPO final - it, 95 % "
-             "interval |", "|---|---|---|---|"]  # fmt: skip
-    for name in ("best", "final"):
-        lines.append(f"| PPO, {name} policy | {ppo[name].mean():.4f} | | |")
+    paired_with = ("best, sampled", "final, sampled")
+    lines = [
+        "| controller | mean rho | "
+        + " | ".join(f"PPO {k} - it [95 % interval]" for k in paired_with)
+        + " |",
+        "|---|---|---|---|",
+    ]
+    for name, rho in ppo.items():
+        lines.append(f"| PPO, {name} | {rho.mean():.4f} | | |")
     for name in BASELINES:
         cells = []
-        for which in ("best", "final"):
+        for which in paired_with:
             d, lo, hi = paired(ppo[which], base[name])
             cells.append(f"{d:+.4f} [{lo:+.4f}, {hi:+.4f}]")
         lines.append(f"| {name} | {np.mean(base[name]):.4f} | {cells[0]} | {cells[1]} |")
@@ -328,17 +348,27 @@ def report(args) -> str:
         y = np.array([float(r["rho"]) for r in rows])
         ax.plot(x * steps_per_env_step(world) / 1e6, y, lw=1.0, label=label)
     for name, style in zip(BASELINES, ("--", ":", "-.", (0, (1, 3)), (0, (5, 2))), strict=True):
-        ax.axhline(np.mean(base[name]), color="0.35", ls=style, lw=0.9, label=name)
+        level = float(np.mean(base[name]))
+        ax.axhline(level, color="0.35", ls=style, lw=0.9)
+        ax.annotate(
+            f"{name} {level:.3f}",
+            (0.01, level),
+            xycoords=("axes fraction", "data"),
+            xytext=(0, 2),
+            textcoords="offset points",
+            fontsize=7,
+            color="0.25",
+        )
     ax.set_xlabel("simulated world-steps (millions)")
     ax.set_ylabel("rho of the training episodes (mean of 16)")
     ax.set_ylim(0, 1)
     ax.set_title("Shared PPO policy, base configuration (N=12, M=24)", fontsize=10)
-    ax.legend(fontsize=7, loc="lower right", ncol=2)
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     fig.savefig(args.figure)
     plt.close(fig)
     (args.run / "eval.json").write_text(
-        json.dumps({**{f"ppo_{k}": v.tolist() for k, v in ppo.items()}, **base}) + "\n"
+        json.dumps({**{f"ppo {k}": v.tolist() for k, v in ppo.items()}, **base}) + "\n"
     )
     return "\n".join(lines)
 
@@ -358,7 +388,7 @@ def main(argv=None) -> int:
         if args.policy == "random":
             act = random_policy()
         elif args.policy.endswith(".zip"):
-            act = sb3_policy(Path(args.policy))
+            act = sb3_policy(Path(args.policy), sampled=args.sampled)
         else:
             raise SystemExit(f"--policy={args.policy!r}: a policy.zip or 'random'")
         rho = evaluate(act, seeds, world)
