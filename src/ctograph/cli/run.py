@@ -17,6 +17,12 @@ from ctograph.cli.options import (
     options_command,
     scenario_overrides,
 )
+from ctograph.cli.outputs import (
+    ANIMATION_OPTIONS,
+    check_animation_options,
+    check_output,
+    render_progress,
+)
 from ctograph.constraints import ConfigError
 
 __all__ = ["controllers", "run"]
@@ -49,6 +55,28 @@ RUN_OPTIONS = (
         "Step shown by --snapshot (0-based; default the last).",
     ),
     Opt(
+        "trace",
+        Path | None,
+        None,
+        ("--trace",),
+        "Write one row per (step, agent) to this .parquet or .csv file (ctograph.load_run).",
+    ),
+    Opt(
+        "plot",
+        Path | None,
+        None,
+        ("--plot",),
+        "Write the coverage over time (count_t / M and the running rho) to this PNG.",
+    ),
+    Opt(
+        "animate",
+        Path | None,
+        None,
+        ("--animate",),
+        "Write an animation of the run to this .mp4 (extra [video]) or .gif file.",
+    ),
+    *ANIMATION_OPTIONS,
+    Opt(
         "backend",
         str,
         "compiled",
@@ -76,7 +104,14 @@ def run(o) -> None:
         for option, path, suffix in (("--save", o.save, ".npz"), ("--snapshot", o.snapshot, ".png"))
         if path is not None
     }
-    record = bool(outputs)
+    for option, path, suffixes in (("--trace", o.trace, (".parquet", ".csv")),
+                                   ("--plot", o.plot, (".png",))):  # fmt: skip
+        if path is not None:
+            outputs[option] = check_output(path, option, suffixes)
+    if o.animate is not None:
+        check_animation_options(o.animate, o.every, o.fps, o.dpi)
+        outputs["--animate"] = o.animate
+    record = bool(set(outputs) - {"--plot"})
     sim = Simulation(scenario, spec, o.seed, backend=o.backend, record=record)
     for note in sim.world.graph.notes:
         typer.echo(f"graph: {note}", err=True)
@@ -84,7 +119,7 @@ def run(o) -> None:
         sim.compile()
     with run_progress(quiet=o.as_json) as progress:
         result = sim.run(progress=progress)
-    _write_outputs(result, outputs, o.snapshot_step)
+    _write_outputs(result, outputs, o)
     if o.as_json:
         typer.echo(json.dumps(result.to_dict()))
         return
@@ -96,24 +131,44 @@ def run(o) -> None:
     )
     if o.save is not None:
         typer.echo(f"saved {o.save}")
-    if o.snapshot is not None:
-        typer.echo(f"snapshot {o.snapshot}")
+    for label, path in (("snapshot", o.snapshot), ("trace", o.trace), ("plot", o.plot),
+                        ("animation", o.animate)):  # fmt: skip
+        if path is not None:
+            typer.echo(f"{label} {path}")
 
 
-def _write_outputs(result, outputs: dict, snapshot_step) -> None:
-    """Every output file of a run, or none of them (``atomic_group``)."""
+def _write_outputs(result, outputs: dict, o) -> None:
+    """Every output file of a run, or none of them (``atomic_group``).
+
+    Each writer gets a temporary name, so the format comes from the real one.
+    """
     if not outputs:
         return
     with atomic_group(list(outputs.values())) as temps:
-        for (option, _), tmp in zip(outputs.items(), temps, strict=True):
+        for (option, path), tmp in zip(outputs.items(), temps, strict=True):
+            kind = path.suffix.lower()[1:]
             if option == "--save":
                 from ctograph.export import save_npz
 
                 save_npz(result, tmp)
-            else:
+            elif option == "--snapshot":
                 from ctograph.viz.snapshot import save_snapshot
 
-                save_snapshot(result, tmp, snapshot_step)
+                save_snapshot(result, tmp, o.snapshot_step)
+            elif option == "--trace":
+                from ctograph.trace import write_trace
+
+                write_trace(result, tmp, kind)
+            elif option == "--plot":
+                from ctograph.viz.coverage import save_coverage
+
+                save_coverage(result, tmp)
+            else:
+                from ctograph.viz.animate import save_animation
+
+                with render_progress("rendering frames", quiet=o.as_json) as progress:
+                    save_animation(result, tmp, o.every, o.fps, o.dpi, progress=progress,
+                                   kind=kind)  # fmt: skip
 
 
 @app.command()
