@@ -22,6 +22,7 @@ from ctograph.experiments.bounds import compute_bounds, scenario_bounds, world_b
 from ctograph.experiments.latex import to_latex
 from ctograph.experiments.lock import LOCK
 from ctograph.experiments.markdown import to_markdown
+from ctograph.experiments.parts import SET_ASIDE, StoreWarning
 from ctograph.experiments.results import Results
 from ctograph.experiments.runner import run_sweep
 from ctograph.experiments.summary import table_rows
@@ -96,11 +97,13 @@ def test_store_resumes_one_row_per_world(tmp_path):
         compute_bounds(tmp_path, jobs=1, chunk_size=2, on_part=stop)
     assert len(read_bounds(tmp_path, sweep)) == 2
     folder = tmp_path / BOUNDS
-    (folder / "part-torn.parquet").write_bytes(b"PAR1 not really")
-    (folder / ".part-left.parquet.tmp").write_bytes(b"")
-    again = compute_bounds(tmp_path, jobs=1, chunk_size=2)
+    torn = folder / f"part-{'a' * 32}.parquet"
+    torn.write_bytes(b"PAR1 not really")
+    (folder / f".part-{'b' * 32}.parquet.tmp").write_bytes(b"")
+    with pytest.warns(StoreWarning, match="set aside"):
+        again = compute_bounds(tmp_path, jobs=1, chunk_size=2)
     assert (again.n_worlds, again.n_skipped, again.n_done) == (n_worlds, 2, n_worlds - 2)
-    assert not (folder / "part-torn.parquet").exists()
+    assert not torn.exists() and (folder / SET_ASIDE / torn.name).exists()
     assert not list(folder.glob(".*.tmp"))
     rows = pd.read_parquet(folder)
     assert len(rows) == n_worlds

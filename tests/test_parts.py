@@ -7,7 +7,7 @@ import pytest
 
 from ctograph.constraints import ConfigError
 from ctograph.experiments.lock import LOCK, StoreLock
-from ctograph.experiments.parts import PartStore
+from ctograph.experiments.parts import SET_ASIDE, PartStore, StoreWarning
 
 COLUMNS = {"name": "string", "seed": "int64", "x": "float64", "ok": "bool"}
 
@@ -19,14 +19,15 @@ def rows(names, seeds):
 
 def test_parts_hold_their_keys_and_read_back(tmp_path):
     store = PartStore(tmp_path / "f", COLUMNS, ("name", "seed"))
-    assert store.scan() == [] and store.stored == set() and not (tmp_path / "f").exists()
+    assert store.scan().unreadable == [] and store.stored == set()
+    assert not (tmp_path / "f").exists()
     assert store.read().num_rows == 0 and store.read().schema == store.schema()
     first = store.write(rows("ab", [0, 0]))
     store.write(rows("a", [1]))
     assert first.name.startswith("part-") and first.suffix == ".parquet"
     assert store.stored == {("a", 0), ("b", 0), ("a", 1)}
     again = PartStore(tmp_path / "f", COLUMNS, ("name", "seed"))
-    assert again.scan() == [] and again.stored == store.stored
+    assert again.scan().unreadable == [] and again.stored == store.stored
     table = again.read()
     assert table.num_rows == 3 and table.schema == store.schema()
     assert sorted(table.column("name").to_pylist()) == ["a", "a", "b"]
@@ -47,21 +48,45 @@ def test_a_key_is_written_once(tmp_path):
     assert len(store.parts()) == 1 and not list(tmp_path.glob(".*"))
 
 
-def test_torn_parts_and_temporary_files_are_found_and_deleted(tmp_path):
+def test_torn_parts_are_set_aside_and_only_own_temporary_files_deleted(tmp_path):
     store = PartStore(tmp_path, COLUMNS, ("name",))
     good = store.write(rows("ab", [0, 1]))
     torn = store.write(rows("c", [0]))
     torn.write_bytes(torn.read_bytes()[:40])
-    tmp = tmp_path / ".part-dead.parquet.tmp"
+    torn_bytes = torn.read_bytes()
+    tmp = tmp_path / f".part-{'e' * 32}.parquet.tmp"  # left by a killed write
     tmp.write_bytes(b"half")
+    mine = tmp_path / ".part-mine.parquet.tmp"  # not a name this store gives
+    mine.write_bytes(b"user")
     other = tmp_path / "notes.txt"
     other.write_text("mine")
-    bad = store.scan()
-    assert bad == [torn] and store.stored == {"a", "b"}
-    assert store.read().num_rows == 2  # an unreadable part is skipped
-    store.clean(bad)
-    assert store.parts() == [good] and not tmp.exists() and other.exists()
+    found = store.scan()
+    assert found.unreadable == [torn] and found.duplicate == found.foreign == []
+    assert store.stored == {"a", "b"}
+    with pytest.warns(StoreWarning, match="cannot be read"):
+        assert store.read().num_rows == 2  # an unreadable part is left out, and said so
+    with pytest.warns(StoreWarning, match="set aside"):
+        store.set_aside(found)
+    store.clean()
+    assert store.parts() == [good] and not tmp.exists() and mine.exists() and other.exists()
+    assert (tmp_path / SET_ASIDE / torn.name).read_bytes() == torn_bytes  # kept as it was
     assert pq.read_table(good).num_rows == 2
+
+
+def test_copies_are_found_and_read_once_and_foreign_files_named(tmp_path):
+    store = PartStore(tmp_path, COLUMNS, ("name",))
+    first = store.write(rows("ab", [0, 1]))
+    copy = tmp_path / f"part-{'f' * 32}.parquet"
+    copy.write_bytes(first.read_bytes())
+    pq.write_table(pq.read_table(first).drop(["name"]), tmp_path / "part-x.parquet")
+    found = store.scan()
+    assert found.duplicate == [max(first, copy)] and store.stored == {"a", "b"}
+    assert [(p.name, why) for p, why in found.foreign] == [
+        ("part-x.parquet", "it has no 'name' column")
+    ]
+    with pytest.warns(StoreWarning) as seen:
+        assert store.read().num_rows == 2
+    assert len(seen) == 2
 
 
 def test_the_lock_is_exclusive_and_released(tmp_path):

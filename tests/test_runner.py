@@ -90,7 +90,7 @@ def test_chunks_keep_worlds_together_and_cover_every_task():
 
 
 def test_options_are_checked_before_anything_is_written(tmp_path, monkeypatch):
-    monkeypatch.setattr(ex, "CONNECT_TIMEOUT", "0.5s")
+    monkeypatch.setattr(ex, "CONNECT_SECONDS", 0.5)
     out = tmp_path / "out"
     cases = [
         ({"jobs": 0}, "jobs=0"),

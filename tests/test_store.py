@@ -63,7 +63,7 @@ def test_resume_redoes_only_the_missing(tmp_path):
     lost = parts(tmp_path)[1]
     n_lost = len(pd.read_parquet(lost))
     lost.unlink()
-    (tmp_path / "runs" / ".part-deadbeef.parquet.tmp").write_bytes(b"torn")  # a killed write
+    (tmp_path / "runs" / f".part-{'d' * 32}.parquet.tmp").write_bytes(b"torn")  # a killed write
     seen = []
     done = run_sweep(s, tmp_path, jobs=1, chunk_size=4, on_part=seen.append)
     assert done.n_done == n_lost == sum(seen) and done.n_skipped == 16 - n_lost

@@ -20,19 +20,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from ctograph.experiments.lock import StoreLock
-from ctograph.experiments.parts import PartStore, arrow_array
+from ctograph.experiments.parts import StoreError, arrow_array
 from ctograph.experiments.schema import BOUND_COLUMNS, bound_columns, world_columns
-from ctograph.experiments.store import read_sweep
+from ctograph.experiments.store import BOUNDS, bound_parts, read_manifest, read_sweep
 from ctograph.experiments.sweep import Sweep
 
 __all__ = ["BOUNDS", "BoundStore", "bound_parts", "has_bounds", "read_bounds"]
-
-BOUNDS = "bounds"
-
-
-def bound_parts(root) -> PartStore:
-    """The bound rows of the store directory ``root``, keyed by ``(cell_key, seed)``."""
-    return PartStore(Path(root) / BOUNDS, bound_columns(), ("cell_key", "seed"))
 
 
 class BoundStore:
@@ -68,9 +61,22 @@ class BoundStore:
     def prepare(self) -> None:
         """Take the lock (ConfigError if a sweep holds it), apply ``fresh``, delete leftovers."""
         self.lock.acquire()
-        if self._fresh:
-            self.bounds.remove()
-        self.bounds.clean(self.bounds.scan())
+        try:
+            read_manifest(self.root)  # still a store, now that no one else can change it
+            if self._fresh:
+                self.bounds.remove_own()
+            found = self.bounds.scan()
+            if found.foreign:
+                path, why = found.foreign[0]
+                raise StoreError(
+                    f"results={str(self.root)!r}: {path.name} in {BOUNDS}/ is not a part of "
+                    f"this store ({why}); nothing is touched (move it away)"
+                )
+            self.bounds.set_aside(found)
+            self.bounds.clean()
+        except BaseException:
+            self.lock.release()
+            raise
 
     def close(self) -> None:
         """Release the lock."""

@@ -15,23 +15,31 @@ chunk and yields the results as they come, in any order. The task runs
 Every local worker runs one thread, ignores Ctrl-C (this process stops it)
 and dies with this process, SIGKILL included. A task's exception is raised
 here with the worker's traceback; a worker that dies raises
-:class:`WorkerError`. Close the iterator (``contextlib.closing``) to stop the
-workers early.
+:class:`WorkerError`, which says which chunk it was running and how it died.
+Close the iterator (``contextlib.closing``) to stop the workers early.
+
+:func:`worker_count` caps the local workers at the cores and the chunks
+(more processes than cores only share them) unless asked otherwise, and
+says so; :func:`connect` reaches a Dask scheduler or refuses within
+:data:`CONNECT_SECONDS`, also one that accepts the connection and never answers.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 
 from ctograph.constraints import ConfigError
 
 __all__ = [
     "BACKENDS",
+    "ExecutionNote",
     "WorkerError",
     "connect",
     "execute",
@@ -39,11 +47,12 @@ __all__ = [
     "load_here",
     "local_pool",
     "resolve_jobs",
+    "worker_count",
 ]
 
 BACKENDS = ("local", "loky", "dask")
-#: How long to try reaching a Dask scheduler.
-CONNECT_TIMEOUT = "10s"
+#: How long to try reaching a Dask scheduler, seconds (connecting and its first answer).
+CONNECT_SECONDS = 10.0
 _THREAD_VARS = (
     "NUMBA_NUM_THREADS",
     "OMP_NUM_THREADS",
@@ -56,7 +65,47 @@ _THREAD_VARS = (
 
 
 class WorkerError(RuntimeError):
-    """A local worker process died (killed, out of memory, crashed) before sending back."""
+    """A worker process died (killed, out of memory, crashed) before sending its result back.
+
+    Attributes
+    ----------
+    chunk : int or None
+        Index of the chunk it was running, when known.
+    """
+
+    def __init__(self, message: str, chunk: int | None = None):
+        super().__init__(message)
+        self.chunk = chunk
+
+
+class ExecutionNote(UserWarning):
+    """How the work runs differs from what was asked (fewer workers than ``jobs``, say)."""
+
+
+def worker_count(jobs: int, n_chunks: int, oversubscribe: bool = False) -> int:
+    """Local workers for ``n_chunks`` chunks: ``jobs`` capped at the cores and the chunks.
+
+    Parameters
+    ----------
+    jobs : int
+        Requested processes (>= 1, from :func:`resolve_jobs`).
+    n_chunks : int
+    oversubscribe : bool, default False
+        Allow more processes than cores (they then share the cores).
+
+    A cap below ``jobs`` at the cores is said (an :class:`ExecutionNote` warning).
+    """
+    cores = _cpu_count()
+    n = jobs
+    if not oversubscribe and n > cores:
+        warnings.warn(
+            f"jobs={jobs}: {cores} worker processes, one per core of this machine "
+            "(--oversubscribe for more)",
+            ExecutionNote,
+            stacklevel=2,
+        )
+        n = cores
+    return max(1, min(n, n_chunks))
 
 
 def limit_threads() -> None:
@@ -94,18 +143,58 @@ def local_pool() -> str:
 
 
 def connect(scheduler: str):
-    """A Dask client of the scheduler at ``scheduler``; ConfigError if it cannot be reached."""
+    """A Dask client of the scheduler at ``scheduler``; ConfigError if it cannot be reached.
+
+    The scheduler must answer within :data:`CONNECT_SECONDS` (a first request
+    is sent and its answer awaited, so a server that takes the connection and
+    says nothing is refused too).
+    """
     try:
         from distributed import Client
     except ImportError:
         raise ConfigError(
             "backend='dask': needs dask.distributed (pip install 'ctograph[dask]')"
         ) from None
+    where = f"scheduler={scheduler!r}"
+    _probe(scheduler, where)
+
+    class QuietClient(Client):
+        def __del__(self):  # a client that failed to start has nothing to say at exit
+            with contextlib.suppress(Exception):
+                super().__del__()
+
     try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+        return QuietClient(scheduler, timeout=f"{CONNECT_SECONDS}s", set_as_default=False)
     except Exception as exc:  # OSError, TimeoutError, ValueError, ...
         reason = " ".join(str(exc).split()) or type(exc).__name__
-        raise ConfigError(f"scheduler={scheduler!r}: cannot connect ({reason})") from None
+        raise ConfigError(f"{where}: cannot connect ({reason})") from None
+
+
+def _probe(scheduler: str, where: str) -> None:
+    """Ask the scheduler who it is; ConfigError unless it answers within CONNECT_SECONDS."""
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def identity():
+        comm = await comm_connect(scheduler, timeout=CONNECT_SECONDS)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        answer = asyncio.run(asyncio.wait_for(identity(), CONNECT_SECONDS))
+    except TimeoutError:
+        raise ConfigError(
+            f"{where}: no answer within {CONNECT_SECONDS:g} s (is it a Dask scheduler?)"
+        ) from None
+    except Exception as exc:  # OSError, ValueError (a bad address), CommClosedError, ...
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"{where}: cannot connect ({reason})") from None
+    if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
+        raise ConfigError(f"{where}: answers, but not as a Dask scheduler")
 
 
 def execute(
@@ -166,8 +255,23 @@ def _joblib(chunks, task: Callable, backend: str, n_jobs: int = -1, client=None)
         gen = parallel(delayed(task)(c) for c in chunks)
         try:
             yield from gen
+        except Exception as exc:
+            if type(exc).__name__ != "TerminatedWorkerError":
+                raise
+            raise WorkerError(_terminated(str(exc), backend)) from None
         finally:
             gen.close()
+
+
+def _terminated(message: str, backend: str) -> str:
+    """One line from joblib's TerminatedWorkerError: which signal or status ended a worker."""
+    codes = re.findall(r"(SIG[A-Z]+)\((-?\d+)\)|\{(-?\d+)\}", message)
+    how = [c[0] or f"status {c[2]}" for c in codes]
+    if how and how[0].startswith("SIG"):
+        return f"a {backend} worker process was killed by {how[0]}"
+    if how:
+        return f"a {backend} worker process exited with {how[0]}"
+    return f"a {backend} worker process died"
 
 
 class ForkPool:
@@ -190,14 +294,20 @@ class ForkPool:
 
         limit_threads()
         before = set(multiprocessing.active_children())
+        context = multiprocessing.get_context("fork")
+        # which process runs which chunk (pid, 0 once done): shared memory the workers inherit
+        self._running = context.RawArray("q", max(1, len(chunks)))
+        self._n_chunks = len(chunks)
         self._pool = ProcessPoolExecutor(
             workers,
-            mp_context=multiprocessing.get_context("fork"),
+            mp_context=context,
             initializer=_start_worker,
-            initargs=(os.getpid(),),
+            initargs=(os.getpid(), self._running),
         )
         try:
-            self._futures = [self._pool.submit(task, chunk) for chunk in chunks]
+            self._futures = [
+                self._pool.submit(_tracked, task, i, chunk) for i, chunk in enumerate(chunks)
+            ]
         finally:  # the first submit forked them all
             self.processes = [p for p in multiprocessing.active_children() if p not in before]
             if not hasattr(self, "_futures"):
@@ -225,8 +335,10 @@ class ForkPool:
                 try:
                     result = future.result()
                 except BrokenProcessPool:
+                    running = [(i, pid) for i, pid in enumerate(self._running) if pid > 0]
                     self._stop(kill=True)
-                    raise WorkerError(self._deaths()) from None
+                    message, chunk = self._deaths(running)
+                    raise WorkerError(message, chunk) from None
                 yield result
             finished = True
         finally:
@@ -239,23 +351,44 @@ class ForkPool:
                     p.kill()
         self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def _deaths(self) -> str:
-        """How the worker that broke the pool died (the pool terminates the others)."""
+    def _deaths(self, running: list[tuple[int, int]]) -> tuple[str, int | None]:
+        """How the worker that broke the pool died, and the chunk it ran (the rest are ended)."""
         codes = [(p.pid, p.exitcode) for p in self.processes if p.exitcode not in (None, 0)]
         first = [c for c in codes if c[1] != -signal.SIGTERM] or codes
         if not first:
-            return "a worker process died"
-        return "; ".join(_death(pid, code) for pid, code in first)
+            return "a worker process died", None
+        pid, code = first[0]
+        chunks = [i for i, p in running if p == pid]
+        what = f" while running chunk {chunks[0] + 1} of {self._n_chunks}" if chunks else ""
+        return _death(pid, code) + what, (chunks[0] if chunks else None)
 
 
 def _death(pid: int, code: int) -> str:
     if code < 0:
-        return f"worker process {pid} was killed by {signal.Signals(-code).name}"
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = f"signal {-code}"
+        return f"worker process {pid} was killed by {name}"
     return f"worker process {pid} exited with status {code}"
 
 
-def _start_worker(parent_pid: int) -> None:
+#: In a forked worker: the shared record of which process runs which chunk.
+_RUNNING = None
+
+
+def _tracked(task: Callable, index: int, chunk):
+    """Run ``task(chunk)`` in a forked worker, recording that this process runs chunk ``index``."""
+    _RUNNING[index] = os.getpid()
+    result = task(chunk)
+    _RUNNING[index] = 0
+    return result
+
+
+def _start_worker(parent_pid: int, running=None) -> None:
     """In a forked worker: leave Ctrl-C to the main process, and die with it."""
+    global _RUNNING
+    _RUNNING = running
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     with contextlib.suppress(Exception):
         import ctypes

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ctograph.config import ALIASES
 from ctograph.constraints import ConfigError
-from ctograph.experiments.shipped import shipped_text
+from ctograph.experiments.shipped import read_user_text, shipped_text
 
 __all__ = ["BUILTIN_COMPARE", "Lookup", "published_lookup", "read_published"]
 
@@ -47,24 +47,28 @@ def read_published(source) -> dict[tuple[str, float, str], tuple[float, float]]:
         text, where = shipped_text(BUILTIN_COMPARE[source]), f"compare={source!r}"
     else:
         where = f"compare={str(source)!r}"
-        try:
-            text = Path(source).read_text()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{where}: cannot be read ({exc})") from None
-    reader = csv.DictReader(io.StringIO(text))
-    if reader.fieldnames is None or any(c not in reader.fieldnames for c in NEEDED):
-        raise ConfigError(f"{where}: needs the CSV columns {', '.join(NEEDED)}")
-    out = {}
-    for line, row in enumerate(reader, start=2):
-        name = row["sweep"].strip()
-        name = ALIASES.get(name.lower(), name)
-        try:
-            value = float(row["value"])
-            mean = float(row["mean"])
-            sd = float(row["sd"]) if row["sd"].strip() else math.nan
-        except ValueError:
-            raise ConfigError(f"{where}: line {line}: value, mean and sd must be numbers") from None
-        out[(name, value, row["algorithm"].strip())] = (mean, sd)
+        text = read_user_text(Path(source), where)
+    try:
+        reader = csv.DictReader(io.StringIO(text))
+        if reader.fieldnames is None or any(c not in reader.fieldnames for c in NEEDED):
+            raise ConfigError(f"{where}: needs the CSV columns {', '.join(NEEDED)}")
+        out = {}
+        for line, row in enumerate(reader, start=2):
+            if any(row.get(c) is None for c in NEEDED):
+                raise ConfigError(f"{where}: line {line}: has fewer fields than the header")
+            name = row["sweep"].strip()
+            name = ALIASES.get(name.lower(), name)
+            try:
+                value = float(row["value"])
+                mean = float(row["mean"])
+                sd = float(row["sd"]) if row["sd"].strip() else math.nan
+            except ValueError:
+                raise ConfigError(
+                    f"{where}: line {line}: value, mean and sd must be numbers"
+                ) from None
+            out[(name, value, row["algorithm"].strip())] = (mean, sd)
+    except csv.Error as exc:
+        raise ConfigError(f"{where}: not a CSV file ({exc})") from None
     return out
 
 

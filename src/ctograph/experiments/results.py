@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ctograph.experiments.bound_store import has_bounds, read_bounds
-from ctograph.experiments.store import read_runs, read_sweep
+from ctograph.experiments.store import matched_runs, read_manifest
 from ctograph.experiments.sweep import Section, Sweep
 
 __all__ = ["Results", "stats"]
@@ -50,12 +50,15 @@ class Results:
     bound_versions: tuple[str, ...] = ()
 
     @classmethod
-    def from_table(cls, sweep: Sweep, table, bounds=None) -> Results:
+    def from_table(cls, sweep: Sweep, table, bounds=None, tasks=None) -> Results:
         """From a store's rows (a pyarrow Table or a pandas DataFrame).
 
         ``bounds``, optional: the bound rows of the sweep's worlds (columns
         ``cell_key``, ``seed``, ``rho_star``, ``rho_star_start``, ``version``),
         as from :func:`ctograph.experiments.bound_store.read_bounds`.
+        ``tasks``, optional: the index in ``sweep.tasks`` of each row (as from
+        :func:`ctograph.experiments.store.matched_runs`); by default rows are
+        matched by their ``run_key``.
         """
         shape = (len(sweep.cells), len(sweep.controllers), len(sweep.seeds))
         arrays = {name: np.full(shape, np.nan) for name in ("rho", "anot", "wall_seconds")}
@@ -63,7 +66,7 @@ class Results:
         cols = _columns(table, ("run_key", "rho", "anot", "wall_seconds", "version"))
         index = sweep.keys
         for i, key in enumerate(cols["run_key"]):
-            task = index.get(key)
+            task = index.get(key) if tasks is None else sweep.tasks[int(tasks[i])]
             if task is None:
                 continue
             at = (task.cell, task.controller, seed_index[task.seed])
@@ -80,9 +83,11 @@ class Results:
         ``sweep``: the sweep they belong to; by default the one the store was
         written for (its ``sweep.json``).
         """
-        sweep = read_sweep(root) if sweep is None else sweep
+        manifest = read_manifest(root)
+        sweep = manifest.sweep if sweep is None else sweep
         bounds = read_bounds(root, sweep) if has_bounds(root) else None
-        return cls.from_table(sweep, read_runs(root, sweep), bounds=bounds)
+        table, tasks = matched_runs(root, sweep, manifest.run_keys)
+        return cls.from_table(sweep, table, bounds=bounds, tasks=tasks)
 
     @property
     def has_bounds(self) -> bool:

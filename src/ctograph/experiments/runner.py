@@ -13,6 +13,11 @@ the number of workers or the chunking.
 Before local workers are forked, this process loads the compiled kernels of
 every controller of the sweep (compiling them on a cold cache), so that the
 workers share those pages instead of each loading a copy.
+
+Runs that other stores hold under the same key (``reuse``) are copied
+instead of run (:mod:`ctograph.experiments.reuse`). A worker that dies
+stops the sweep with :class:`~ctograph.experiments.execute.WorkerError`,
+saying which runs it was running; the parts stored before stay.
 """
 
 from __future__ import annotations
@@ -26,13 +31,16 @@ from ctograph.constraints import ConfigError
 from ctograph.experiments.batch import Progress, check_chunk_size, pack, store_results
 from ctograph.experiments.execute import (
     BACKENDS,
+    WorkerError,
     connect,
     execute,
     limit_threads,
     load_here,
     local_pool,
     resolve_jobs,
+    worker_count,
 )
+from ctograph.experiments.reuse import find_stores, reuse_runs
 from ctograph.experiments.schema import RESULT_COLUMNS
 from ctograph.experiments.store import Store
 from ctograph.experiments.sweep import Sweep, Task
@@ -57,7 +65,9 @@ class SweepRun:
     n_skipped : int
         Runs already stored when it started (not run again).
     n_done : int
-        Runs done and stored now.
+        Runs done and stored now (run or reused).
+    n_reused : int
+        Of those, runs copied from other stores (``reuse``).
     wall_seconds : float
         Wall time from opening the store to the last part written, seconds.
     workers : int
@@ -73,13 +83,16 @@ class SweepRun:
     wall_seconds: float
     workers: int
     backend: str
+    n_reused: int = 0
 
     def describe(self) -> str:
-        rate = self.n_done / self.wall_seconds if self.wall_seconds > 0 else 0.0
+        ran = self.n_done - self.n_reused
+        rate = ran / self.wall_seconds if self.wall_seconds > 0 else 0.0
         where = f"{self.workers} worker{'s' if self.workers != 1 else ''} ({self.backend})"
+        reused = f", {self.n_reused} reused from other stores" if self.n_reused else ""
         return (
-            f"{self.sweep.name}: {self.n_runs} runs ({self.n_skipped} already stored, "
-            f"{self.n_done} run now) in {self.wall_seconds:.1f} s on {where}, "
+            f"{self.sweep.name}: {self.n_runs} runs ({self.n_skipped} already stored{reused}, "
+            f"{ran} run now) in {self.wall_seconds:.1f} s on {where}, "
             f"{rate:.0f} runs/s -> {self.root}"
         )
 
@@ -176,6 +189,8 @@ def run_sweep(
     chunk_size: int | None = None,
     on_part: Callable[[int], None] | None = None,
     compiling: Callable | None = None,
+    reuse=(),
+    oversubscribe: bool = False,
 ) -> SweepRun:
     """Run every run of ``sweep`` that ``out`` does not hold yet, storing them in ``out``.
 
@@ -186,7 +201,10 @@ def run_sweep(
         Store directory (created). Runs already stored there are skipped.
     jobs : int, default -1
         Local worker processes; -1 for all cores, 1 to run in this process.
-        Ignored with ``backend="dask"`` (the cluster's workers are used).
+        Capped at the cores (unless ``oversubscribe``) and at the chunks, with
+        an :class:`~ctograph.experiments.execute.ExecutionNote` warning when it
+        is above the cores. Ignored with ``backend="dask"`` (the cluster's
+        workers are used).
     backend : {"local", "loky", "dask"}, default "local"
         ``"local"``: on Linux ``jobs`` workers forked from this process
         (elsewhere as ``"loky"``); ``"loky"``: ``jobs`` fresh loky worker
@@ -205,6 +223,11 @@ def run_sweep(
     compiling : callable, optional
         Returns a context manager entered while this process loads the
         kernels, compiling them on a cold cache (the command line's notice).
+    reuse : sequence of paths, optional
+        Stores (or folders of stores, one level down) whose rows of identical
+        run keys are copied instead of run; they are only read.
+    oversubscribe : bool, default False
+        Allow more local workers than cores.
 
     Returns
     -------
@@ -213,32 +236,43 @@ def run_sweep(
     Raises
     ------
     ConfigError
-        Bad options, a store of another sweep, or an unreachable scheduler;
+        Bad options, a store of another sweep, a directory that is not a
+        store but holds what a store writes, or an unreachable scheduler;
         nothing is written then.
+    WorkerError
+        A worker process died; the parts stored before stay.
     """
     start = time.perf_counter()
     workers = _check_backend(backend, scheduler, jobs)
     check_chunk_size(chunk_size)
     store = Store.open(out, sweep, fresh=fresh)
-    todo = store.missing() if not fresh else list(sweep.tasks)
-    n_skipped = sweep.n_runs - len(todo)
+    sources = find_stores(reuse, exclude=out) if reuse else []
     client = connect(scheduler) if workers is None else None
     if client is not None:
         workers = max(1, sum(client.nthreads().values()))
     try:
         with store:
-            store.prepare()
-            chunks = pack(world_groups(todo), workers, chunk_size, MAX_CHUNK)
+            store.prepare()  # the lock first; then everything else
+            todo = store.missing()
+            n_skipped = sweep.n_runs - len(todo)
+            n_reused = 0
+            if sources and todo:
+                left = reuse_runs(store, todo, sources)
+                n_reused, todo = len(todo) - len(left), left
+            chunks = pack(world_groups(todo), workers or 1, chunk_size, MAX_CHUNK)
             if client is None:
-                workers = min(workers, max(1, len(chunks)))
+                workers = worker_count(workers, len(chunks), oversubscribe)
                 if todo and (workers == 1 or (backend == "local" and local_pool() == "fork")):
                     load_here(lambda: warm_runs(todo), compiling)
             # Local workers start here: after the store has its lock (which they do not
             # keep) and the kernels are loaded, before the progress bar starts its thread.
             pool = "loky" if backend == "loky" else None
             results = execute(chunks, run_chunk, workers, pool=pool, client=client)
-            progress = Progress(sweep.name, "runs", sweep.n_runs, n_skipped, quiet)
-            store_results(results, store.write_part, progress, on_part)
+            progress = Progress(sweep.name, "runs", sweep.n_runs, sweep.n_runs - len(todo), quiet)
+            try:
+                store_results(results, store.write_part, progress, on_part)
+            except WorkerError as exc:
+                raise WorkerError(_lost_chunk(exc, chunks), exc.chunk) from None
     finally:
         if client is not None:
             client.close()
@@ -247,8 +281,24 @@ def run_sweep(
         root=Path(out),
         n_runs=sweep.n_runs,
         n_skipped=n_skipped,
-        n_done=len(todo),
+        n_done=len(todo) + n_reused,
         wall_seconds=time.perf_counter() - start,
         workers=workers,
         backend=backend,
+        n_reused=n_reused,
     )
+
+
+def _lost_chunk(exc: WorkerError, chunks: list[list[Task]]) -> str:
+    """The worker's death, which runs it was running, and that the rest is kept."""
+    text = str(exc)
+    if exc.chunk is not None and exc.chunk < len(chunks):
+        chunk = chunks[exc.chunk]
+        cells = sorted({t.cell for t in chunk})
+        seeds = sorted({t.seed for t in chunk})
+        text += f" ({len(chunk)} runs: cells {_span(cells)}, seeds {_span(seeds)})"
+    return text + "; the runs stored before are kept, the same command resumes"
+
+
+def _span(values: list[int]) -> str:
+    return str(values[0]) if len(values) == 1 else f"{values[0]}..{values[-1]}"

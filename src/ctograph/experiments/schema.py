@@ -8,7 +8,14 @@ from __future__ import annotations
 
 import functools
 
-__all__ = ["BOUND_COLUMNS", "RESULT_COLUMNS", "bound_columns", "run_columns", "world_columns"]
+__all__ = [
+    "BOUND_COLUMNS",
+    "PLACE_COLUMNS",
+    "RESULT_COLUMNS",
+    "bound_columns",
+    "run_columns",
+    "world_columns",
+]
 
 #: Columns of a run's row that come from the run itself (after the world's).
 RESULT_COLUMNS = {
@@ -50,15 +57,25 @@ def world_columns() -> dict[str, str]:
     return dict(_world_columns())
 
 
+#: Columns of a run's row that say where in its sweep it belongs.
+PLACE_COLUMNS = {
+    "cell": "int64",  # index of the cell in the sweep's table order
+    "cell_label": "string",  # "base", "sensor_range=5", ...
+    "sections": "list<string>",  # the one-parameter sections the cell is in
+}
+
+
 def run_columns() -> dict[str, str]:
     """Column name -> Arrow type name of a run's row, in order.
 
-    ``run_key``, ``cell_key``, ``controller`` (the sweep's label),
+    ``run_key``, ``cell_key``, then where the run belongs in its sweep
+    (:data:`PLACE_COLUMNS`), ``controller`` (the sweep's label),
     ``algorithm`` and ``params`` (JSON) of the controller, ``seed``, the world's
     fields, then :data:`RESULT_COLUMNS`.
     """
-    head = {"run_key": "string", "cell_key": "string", "controller": "string",
-            "algorithm": "string", "params": "string", "seed": "int64"}  # fmt: skip
+    head = {"run_key": "string", "cell_key": "string", **PLACE_COLUMNS,
+            "controller": "string", "algorithm": "string", "params": "string",
+            "seed": "int64"}  # fmt: skip
     return {**head, **world_columns(), **RESULT_COLUMNS}
 
 

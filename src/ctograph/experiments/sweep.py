@@ -40,17 +40,18 @@ import hashlib
 import itertools
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ctograph.config import ALIASES, Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import ControllerSpec
 from ctograph.experiments.published import BUILTIN_COMPARE, read_published
-from ctograph.experiments.shipped import shipped_text
+from ctograph.experiments.shipped import SHIPPED_SWEEPS, read_user_text, shipped_text
 
 __all__ = [
     "Cell",
@@ -68,11 +69,27 @@ __all__ = [
 
 MODES = ("one-at-a-time", "grid")
 
-_TOP_KEYS = ("name", "description", "mode", "compare", "seeds", "base", "vary", "controllers")
+_TOP_KEYS = (
+    "name", "description", "mode", "compare", "seeds", "base", "vary", "controllers",
+    "baseline", "ranking",
+)  # fmt: skip
 _CONTROLLER_KEYS = ("name", "label", "params")
 #: Keys of a controller that belong in [[controllers]], not among the scenario's fields.
 _CONTROLLER_FIELDS = ("algorithm", "params")
 _KEY_LEN = 16
+
+#: A sweep's name is the folder of its store (``results/<name>``): one path component of
+#: these characters, not starting with a dot.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._+-]{0,99}")
+#: Labels the report uses for the bounds' rows; no controller may take them.
+RESERVED_LABELS = ("rho*", "rho*-start")
+MAX_LABEL = 64
+#: Seeds are stored as 64-bit integers.
+MAX_SEED = 2**63 - 1
+#: Limits of one sweep's plan: every run's key is held in memory while it plans (about
+#: 0.3 kB a run) and the report has a row per cell and controller.
+MAX_RUNS = 1_000_000
+MAX_CELLS = 100_000
 
 
 # --------------------------------------------------------------------- keys
@@ -88,9 +105,22 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     the same key in every process and on every machine; any change of a
     field, a controller parameter or the seed gives another key.
     """
+    return _keyer(scenario, controller)(seed)
+
+
+def _keyer(scenario: Scenario, controller: ControllerSpec):
+    """``seed -> run_key(scenario, controller, seed)``, hashing the common prefix once."""
     d = {**scenario.to_dict(), "algorithm": controller.name, "params": dict(controller.params)}
-    text = json.dumps(d, sort_keys=True, separators=(",", ":"))
-    return _digest(f"{text}#seed={int(seed)}")
+    prefix = hashlib.sha256(
+        (json.dumps(d, sort_keys=True, separators=(",", ":")) + "#seed=").encode("utf-8")
+    )
+
+    def key(seed: int) -> str:
+        h = prefix.copy()
+        h.update(str(int(seed)).encode("ascii"))
+        return h.hexdigest()[:_KEY_LEN]
+
+    return key
 
 
 def cell_key(scenario: Scenario) -> str:
@@ -168,9 +198,12 @@ class Section:
     cells: tuple[int, ...]
 
 
-@dataclass(frozen=True)
-class Task:
-    """One run: world ``scenario``, controller ``spec`` and ``seed``, stored under ``key``."""
+class Task(NamedTuple):
+    """One run: world ``scenario``, controller ``spec`` and ``seed``, stored under ``key``.
+
+    ``cell`` and ``controller`` are indices into :attr:`Sweep.cells` and
+    :attr:`Sweep.controllers`.
+    """
 
     key: str
     cell: int
@@ -198,6 +231,11 @@ class Sweep:
     seeds : tuple of int
     compare : str or None
         ``"table1"`` or the absolute path of a CSV of published values.
+    baseline : str or None
+        The label of the controller paired differences compare the others with.
+    ranking : tuple of str
+        Labels in the order the sweep expects, weakest first (the paper's ranking,
+        say): the report marks a controller of it that is not above the one before.
     """
 
     name: str
@@ -210,18 +248,21 @@ class Sweep:
     compare: str | None = None
     cells: tuple[Cell, ...] = ()
     sections: tuple[Section, ...] = ()
+    baseline: str | None = None
+    ranking: tuple[str, ...] = ()
 
     # ----------------------------------------------------------- expansion
     @cached_property
     def tasks(self) -> tuple[Task, ...]:
         """Every run, in table order: by cell, then controller, then seed."""
         out = []
+        specs = [ctrl.spec for ctrl in self.controllers]
         for cell in self.cells:
-            for k, ctrl in enumerate(self.controllers):
-                spec = ctrl.spec
-                for seed in self.seeds:
-                    key = run_key(cell.scenario, spec, seed)
-                    out.append(Task(key, cell.index, k, seed, cell.scenario, spec))
+            for k, spec in enumerate(specs):
+                key = _keyer(cell.scenario, spec)
+                out.extend(
+                    Task(key(seed), cell.index, k, seed, cell.scenario, spec) for seed in self.seeds
+                )
         return tuple(out)
 
     @cached_property
@@ -232,6 +273,48 @@ class Sweep:
     @property
     def n_runs(self) -> int:
         return len(self.cells) * len(self.controllers) * len(self.seeds)
+
+    @cached_property
+    def _sections_of(self) -> tuple[tuple[str, ...], ...]:
+        out: list[list[str]] = [[] for _ in self.cells]
+        for sec in self.sections:
+            for c in sec.cells:
+                out[c].append(sec.parameter)
+        return tuple(tuple(x) for x in out)
+
+    def sections_of(self, cell: int) -> tuple[str, ...]:
+        """The parameters of the sections cell ``cell`` is in (the base: all of them)."""
+        return self._sections_of[cell]
+
+    def label_index(self, label: str) -> int:
+        """Index of the controller labelled ``label``."""
+        return [c.label for c in self.controllers].index(label)
+
+    @property
+    def pairs(self) -> tuple[tuple[int, int], ...]:
+        """(lower, upper) controller indices of the paired differences, in report order.
+
+        Every controller against :attr:`baseline` if the sweep names one; else
+        the neighbours of :attr:`ranking` if it declares one; else every
+        controller against the first.
+        """
+        n = len(self.controllers)
+        if self.baseline is None and self.ranking:
+            idx = [self.label_index(label) for label in self.ranking]
+            return tuple(zip(idx, idx[1:], strict=False))
+        b = 0 if self.baseline is None else self.label_index(self.baseline)
+        return tuple((b, k) for k in range(n) if k != b)
+
+    def expected_above(self, k: int) -> int | None:
+        """The controller that ``k`` is expected to beat (the one before it in the ranking)."""
+        label = self.controllers[k].label
+        if label not in self.ranking[1:]:
+            return None
+        return self.label_index(self.ranking[self.ranking.index(label) - 1])
+
+    def expects(self, lower: int, upper: int) -> bool:
+        """Whether the ranking expects ``upper`` above ``lower`` (neighbours in it)."""
+        return self.expected_above(upper) == lower
 
     def with_changes(
         self, *, seeds: tuple[int, ...] | None = None, n_steps: int | None = None
@@ -253,6 +336,10 @@ class Sweep:
         d["mode"] = self.mode
         if self.compare is not None:
             d["compare"] = self.compare
+        if self.baseline is not None:
+            d["baseline"] = self.baseline
+        if self.ranking:
+            d["ranking"] = list(self.ranking)
         d["seeds"] = _seeds_to_data(self.seeds)
         d["base"] = self.base.to_dict()
         d["vary"] = {name: list(values) for name, values in self.vary}
@@ -266,7 +353,7 @@ class Sweep:
         """The sweep as a sweep file (TOML)."""
         d = self.to_dict()
         lines = []
-        for key in ("name", "description", "mode", "compare", "seeds"):
+        for key in ("name", "description", "mode", "compare", "baseline", "ranking", "seeds"):
             if key in d:
                 lines.append(f"{key} = {_toml_value(d[key])}")
         lines += ["", "[base]"] + [f"{k} = {_toml_value(v)}" for k, v in d["base"].items()]
@@ -286,27 +373,49 @@ class Sweep:
 
 # ------------------------------------------------------------------ parsing
 def load_sweep(path) -> Sweep:
-    """Read and validate a sweep file (TOML)."""
+    """Read and validate a sweep file (TOML), or a sweep shipped with the package by name.
+
+    ``path`` names a file; if there is none of that name and it is the name of
+    a shipped sweep (``table1``, ``table1-plus``), that one.
+    """
     path = Path(path)
+    if not path.exists() and str(path) in SHIPPED_SWEEPS:
+        return shipped_sweep(str(path))
     source = f"sweep file {str(path)!r}"
+    shipped = ", ".join(SHIPPED_SWEEPS)
+    text = read_user_text(path, source, missing=f"no such file (nor a shipped sweep: {shipped})")
+    data = _toml(text, source)
+    if "name" not in data:
+        if not NAME_PATTERN.fullmatch(path.stem):
+            raise ConfigError(
+                f"{source}: the file's name {path.stem!r} is not a sweep name (letters, digits, "
+                "'.', '_', '+', '-'): give one with name = \"...\""
+            )
+        data["name"] = path.stem
+    return parse_sweep(data, source=source, root=path.parent)
+
+
+def _toml(text: str, source: str) -> dict:
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{source}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{source}: cannot be read ({exc})") from None
-    try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    data.setdefault("name", path.stem)
-    return parse_sweep(data, source=source, root=path.parent)
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply to be a sweep file") from None
+
+
+def shipped_sweep(name: str) -> Sweep:
+    """A sweep shipped in ``ctograph/data`` by name (``table1``, ``table1-plus``)."""
+    if name not in SHIPPED_SWEEPS:
+        raise ConfigError(f"sweep={name!r}: not a shipped sweep ({', '.join(SHIPPED_SWEEPS)})")
+    file = SHIPPED_SWEEPS[name]
+    data = tomllib.loads(shipped_text(file))
+    return parse_sweep(data, source=f"sweep file 'ctograph/data/{file}'")
 
 
 def table1_sweep() -> Sweep:
     """The paper's Table 1 experiment (docs/model.md §8), as shipped in the package."""
-    data = tomllib.loads(shipped_text("table1.toml"))
-    return parse_sweep(data, source="sweep file 'ctograph/data/table1.toml'")
+    return shipped_sweep("table1")
 
 
 def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None = None) -> Sweep:
@@ -335,14 +444,17 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
         fail("must be a table")
     unknown = [k for k in data if k not in _TOP_KEYS]
     if unknown:
-        fail(f"unknown key {unknown[0]!r} (allowed: {', '.join(_TOP_KEYS)})")
+        fail(f"unknown key {_short(unknown[0])} (allowed: {', '.join(_TOP_KEYS)})")
 
     name = data.get("name", "sweep")
-    if not isinstance(name, str) or not name.strip() or "/" in name or name.strip() != name:
-        fail(f"name={name!r}: must be a non-empty string without '/' or surrounding spaces")
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        fail(
+            f"name={_short(name)}: must be one folder name of at most 100 letters, digits, "
+            "'.', '_', '+' or '-', not starting with '.' (it names the store results/<name>)"
+        )
     description = data.get("description", "")
     if not isinstance(description, str):
-        fail(f"description={description!r}: must be a string")
+        fail(f"description={_short(description)}: must be a string")
     mode = data.get("mode", "one-at-a-time")
     if mode not in MODES:
         fail(f"mode={mode!r}: must be one of {', '.join(repr(m) for m in MODES)}")
@@ -352,6 +464,14 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
     base = _parse_base(data.get("base", {}), fail)
     vary = _parse_vary(data.get("vary", {}), base, fail)
     controllers = _parse_controllers(data.get("controllers"), base, fail)
+    labels = [c.label for c in controllers]
+    baseline = data.get("baseline")
+    if baseline is not None and (not isinstance(baseline, str) or baseline not in labels):
+        fail(
+            f"baseline={_short(baseline)}: must be the label of a controller ({', '.join(labels)})"
+        )
+    ranking = _parse_ranking(data.get("ranking"), labels, fail)
+    _check_plan(mode, vary, len(controllers), len(seeds), fail)
     cells, sections = _expand(mode, base, vary)
     return Sweep(
         name=name,
@@ -364,62 +484,112 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
         compare=compare,
         cells=cells,
         sections=sections,
+        baseline=baseline,
+        ranking=ranking,
     )
+
+
+def _short(value, n: int = 60) -> str:
+    """``repr(value)``, cut to ``n`` characters (an error line stays one short line)."""
+    text = repr(value)
+    return text if len(text) <= n else f"{text[: n - 3]}..."
+
+
+def _parse_ranking(value, labels: list[str], fail) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    how = "a list of two or more distinct controller labels, weakest first"
+    if not isinstance(value, list) or len(value) < 2:
+        fail(f"ranking={_short(value)}: must be {how}")
+    for i, label in enumerate(value):
+        if not isinstance(label, str) or label not in labels:
+            fail(f"ranking[{i}]={_short(label)}: not a controller's label ({', '.join(labels)})")
+    if len(set(value)) != len(value):
+        fail(f"ranking: {next(x for x in value if value.count(x) > 1)!r} appears twice")
+    return tuple(value)
+
+
+def _check_plan(mode: str, vary, n_controllers: int, n_seeds: int, fail) -> None:
+    """Refuse a plan too large to hold, before expanding it."""
+    sizes = [len(values) for _, values in vary]
+    if mode == "grid":
+        n_cells = math.prod(sizes)
+    else:
+        n_cells = max(1, sum(sizes) - max(0, len(sizes) - 1))  # the base counted once
+    n_runs = n_cells * n_controllers * n_seeds
+    what = f"{n_cells:,} cells x {n_controllers} controllers x {n_seeds:,} seeds = {n_runs:,} runs"
+    if n_cells > MAX_CELLS:
+        fail(f"{what}: more than {MAX_CELLS:,} cells (the report has a row per cell); "
+             "split it into several sweeps")  # fmt: skip
+    if n_runs > MAX_RUNS:
+        fail(f"{what}: more than {MAX_RUNS:,} runs in one sweep (each run's key is held in "
+             "memory while it plans); split it into several sweeps")  # fmt: skip
 
 
 def _parse_compare(value, root, fail):
     if value is None:
         return None
     if not isinstance(value, str) or not value.strip():
-        fail(f"compare={value!r}: must be 'table1' or the path of a CSV file")
+        fail(f"compare={_short(value)}: must be 'table1' or the path of a CSV file")
     if value in BUILTIN_COMPARE:
         return value
     path = Path(value)
     if not path.is_absolute() and root is not None:
         path = Path(root) / path
     if not path.is_file():
-        fail(f"compare={value!r}: no such file (must be 'table1' or the path of a CSV file)")
+        fail(f"compare={_short(value)}: no such file (must be 'table1' or the path of a CSV file)")
     read_published(path)  # validates the columns, raises ConfigError
     return str(path.resolve())
 
 
 def _parse_seeds(value, fail) -> tuple[int, ...]:
     how = "a list of distinct integers >= 0, or a table {start = 0, count = 20}"
+    seed_rule = "an integer in [0, 2^63 - 1] (seeds are stored as 64-bit integers)"
     if value is None:
         fail(f"seeds: missing (must be {how})")
 
-    def is_int(x):
-        return isinstance(x, int) and not isinstance(x, bool)
+    def is_seed(x):
+        return isinstance(x, int) and not isinstance(x, bool) and 0 <= x <= MAX_SEED
 
     if isinstance(value, list):
         if not value:
             fail(f"seeds=[]: must be {how}")
+        if len(value) > MAX_RUNS:
+            fail(f"seeds: {len(value):,} seeds, more than the {MAX_RUNS:,} runs of a sweep")
         for i, s in enumerate(value):
-            if not is_int(s) or s < 0:
-                fail(f"seeds[{i}]={s!r}: must be an integer >= 0")
+            if not is_seed(s):
+                fail(f"seeds[{i}]={_short(s)}: must be {seed_rule}")
         if len(set(value)) != len(value):
-            dup = next(s for s in value if value.count(s) > 1)
+            seen = set()
+            dup = next(s for s in value if s in seen or seen.add(s))
             fail(f"seeds: {dup} appears twice (seeds must be distinct)")
         return tuple(value)
     if isinstance(value, dict):
         unknown = [k for k in value if k not in ("start", "count", "stop")]
         if unknown:
-            fail(f"seeds: unknown key {unknown[0]!r} (allowed: start, count, stop)")
+            fail(f"seeds: unknown key {_short(unknown[0])} (allowed: start, count, stop)")
         start = value.get("start", 0)
-        if not is_int(start) or start < 0:
-            fail(f"seeds.start={start!r}: must be an integer >= 0")
+        if not is_seed(start):
+            fail(f"seeds.start={_short(start)}: must be {seed_rule}")
         if ("count" in value) == ("stop" in value):
             fail("seeds: give exactly one of count and stop (stop is excluded)")
         if "count" in value:
             count = value["count"]
-            if not is_int(count) or count < 1:
-                fail(f"seeds.count={count!r}: must be an integer >= 1")
-            return tuple(range(start, start + count))
-        stop = value["stop"]
-        if not is_int(stop) or stop <= start:
-            fail(f"seeds.stop={stop!r}: must be an integer > start={start}")
+            if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+                fail(f"seeds.count={_short(count)}: must be an integer >= 1")
+            stop = start + count
+        else:
+            stop = value["stop"]
+            if isinstance(stop, bool) or not isinstance(stop, int) or stop <= start:
+                fail(f"seeds.stop={_short(stop)}: must be an integer > start={start}")
+        if stop - 1 > MAX_SEED:
+            fail(f"seeds: the last seed {stop - 1} is above 2^63 - 1 (seeds are stored as "
+                 "64-bit integers)")  # fmt: skip
+        if stop - start > MAX_RUNS:
+            fail(f"seeds: {stop - start:,} seeds, more than the {MAX_RUNS:,} runs a sweep may "
+                 "hold (each run's key is held in memory while it plans)")  # fmt: skip
         return tuple(range(start, stop))
-    fail(f"seeds={value!r}: must be {how}")
+    fail(f"seeds={_short(value)}: must be {how}")
 
 
 def _seeds_to_data(seeds: tuple[int, ...]):
@@ -457,23 +627,29 @@ def _parse_vary(value, base: Scenario, fail) -> tuple[tuple[str, tuple[Any, ...]
         if name in _CONTROLLER_FIELDS:
             fail(f"vary.{raw}: controllers are given in [[controllers]], not in [vary]")
         if name not in allowed:
-            fail(f"vary.{raw}: not a scenario field (allowed: {', '.join(allowed)}, sr, rv, ur)")
+            fail(
+                f"vary.{_short(raw)[1:-1]}: not a scenario field "
+                f"(allowed: {', '.join(allowed)}, sr, rv, ur)"
+            )
         if name in seen:
             fail(f"vary.{raw}: {name} is varied twice")
         seen.add(name)
         if not isinstance(values, list) or not values:
-            fail(f"vary.{raw}={values!r}: must be a non-empty list of values")
-        coerced = []
+            fail(f"vary.{raw}={_short(values)}: must be a non-empty list of values")
+        if len(values) > MAX_CELLS:
+            fail(f"vary.{raw}: {len(values):,} values, more than the {MAX_CELLS:,} cells of a "
+                 "sweep (the report has a row per cell)")  # fmt: skip
+        coerced: dict[Any, int] = {}
         for i, v in enumerate(values):
             if isinstance(v, list | dict):
-                fail(f"vary.{raw}[{i}]={v!r}: must be a single value")
+                fail(f"vary.{raw}[{i}]={_short(v)}: must be a single value")
             try:
-                coerced.append(getattr(base.replace(**{name: v}), name))
+                x = getattr(base.replace(**{name: v}), name)
             except ConfigError as exc:
                 fail(f"vary.{raw}[{i}]: {exc}")
-        for i, v in enumerate(coerced):
-            if v in coerced[:i]:
-                fail(f"vary.{raw}[{i}]={values[i]!r}: appears twice")
+            if x in coerced:
+                fail(f"vary.{raw}[{i}]={_short(v)}: appears twice")
+            coerced[x] = i
         out.append((name, tuple(coerced)))
     return tuple(out)
 
@@ -481,29 +657,39 @@ def _parse_vary(value, base: Scenario, fail) -> tuple[tuple[str, tuple[Any, ...]
 def _parse_controllers(value, base: Scenario, fail) -> tuple[SweepController, ...]:
     how = 'a non-empty list of [[controllers]] tables with name = "..." (or of names)'
     if not isinstance(value, list) or not value:
-        fail(f"controllers: {'missing' if value is None else repr(value)} (must be {how})")
+        fail(f"controllers: {'missing' if value is None else _short(value)} (must be {how})")
     out: list[SweepController] = []
     for i, entry in enumerate(value):
         where = f"controllers[{i}]"
         if isinstance(entry, str):
             entry = {"name": entry}
         if not isinstance(entry, dict):
-            fail(f'{where}={entry!r}: must be a table with name = "..." or a name')
+            fail(f'{where}={_short(entry)}: must be a table with name = "..." or a name')
         unknown = [k for k in entry if k not in _CONTROLLER_KEYS]
         if unknown:
-            fail(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(_CONTROLLER_KEYS)})")
+            fail(
+                f"{where}: unknown key {_short(unknown[0])} "
+                f"(allowed: {', '.join(_CONTROLLER_KEYS)})"
+            )
         if "name" not in entry:
             fail(f"{where}: missing name (a registered controller)")
         params = entry.get("params", {})
         if not isinstance(params, dict):
-            fail(f"{where}.params={params!r}: must be a table of controller parameters")
+            fail(f"{where}.params={_short(params)}: must be a table of controller parameters")
         try:
             cspec = ControllerSpec(entry["name"], params)
         except ConfigError as exc:
             fail(f"{where}: {exc}")
         label = entry.get("label", cspec.name)
-        if not isinstance(label, str) or not label.strip() or label.strip() != label:
-            fail(f"{where}.label={label!r}: must be a non-empty string without surrounding spaces")
+        if (
+            not isinstance(label, str) or not label.strip() or label.strip() != label
+            or len(label) > MAX_LABEL or not label.isprintable()
+        ):  # fmt: skip
+            fail(f"{where}.label={_short(label)}: must be a name of at most {MAX_LABEL} printable "
+                 "characters without surrounding spaces")  # fmt: skip
+        if label in RESERVED_LABELS:
+            fail(f"{where}.label={label!r}: reserved for the bounds' rows "
+                 f"({', '.join(RESERVED_LABELS)}); give another label")  # fmt: skip
         spec = SweepController(label, cspec.name, dict(cspec.params))
         for j, other in enumerate(out):
             if other.label == spec.label:
