@@ -86,6 +86,7 @@ def fixed(tmp_path):
             "base": {"n_steps": 10},
             "vary": {"sr": [10, 20]},
             "controllers": ["hold", {"name": "random", "label": "rnd"}],
+            "ranking": ["hold", "rnd"],
         }
     )
     rho = {
@@ -155,6 +156,7 @@ def test_report_numbers_recomputed_from_the_stored_rows(tmp_path):
             "base": {"n_steps": 80, "n_targets": 10, "n_observers": 4},
             "vary": {"sr": [10, 20], "ur": [0.5, 1.0]},
             "controllers": ["hold", "random"],
+            "ranking": ["hold", "random"],
         }
     )
     run_sweep(sweep, tmp_path, jobs=1)

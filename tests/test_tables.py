@@ -29,6 +29,7 @@ def results(tmp_path):
             "base": {"n_steps": 10},
             "vary": {"sr": [10, 20]},
             "controllers": ["hold", {"name": "random", "label": "rnd"}],
+            "ranking": ["hold", "rnd"],
         }
     )
     rho = {(0, 0): [0.1, 0.2, 0.3], (1, 0): [0.4, 0.5, 0.6], (0, 1): [0.3, 0.4, 0.5],

@@ -4,17 +4,28 @@
 are data (:class:`~ctograph.cli.options.Opt`): those the three commands that
 compute share are stated once, in :data:`SHARED`. Bad input raises
 :class:`~ctograph.constraints.ConfigError` (one line; the main CLI prints it
-and exits with status 2) before anything is written.
+and exits with status 2) before anything is written. The store's warnings
+(a torn or copied part set aside) and notes (fewer workers than --jobs) are
+one line each, ``ctograph: warning: ...``; a worker process that dies ends
+the command with one line and status 1, the runs stored before kept.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import typer
+
+try:  # typer >= 0.26 vendors click
+    from typer._click.exceptions import ClickException
+except ImportError:  # pragma: no cover - older typer on real click
+    from click.exceptions import ClickException
 
 from ctograph.cli.notice import compile_notice
 from ctograph.cli.options import (
@@ -35,7 +46,7 @@ QUICK_STEPS = 500
 SHARED = {
     o.name: o
     for o in (
-        Opt("out", Path | None, None, ("--out", "-o"), "Store and report directory."),
+        Opt("out", str | None, None, ("--out", "-o"), "Store and report directory."),
         Opt("jobs", int, -1, ("--jobs", "-j"),
             "Local worker processes; -1 = all cores, 1 = no pool."),
         Opt("backend", str, "local", ("--backend",),
@@ -50,6 +61,11 @@ SHARED = {
         Opt("figures", bool, True, ("--figures/--no-figures",), "Write the PNG figures."),
         Opt("with_bound", bool, False, ("--bound",),
             "Also compute rho*, the ceiling no controller can exceed, of every world (model §9)."),
+        Opt("reuse", list[Path] | None, None, ("--reuse",),
+            "Copy the runs of identical run keys from these stores (or folders of stores, "
+            "such as results) instead of running them (repeatable)."),
+        Opt("oversubscribe", bool, False, ("--oversubscribe",),
+            "Allow more local workers than cores (by default --jobs is capped at the cores)."),
     )
 }  # fmt: skip
 
@@ -60,9 +76,13 @@ def _shared(*names: str) -> tuple[Opt, ...]:
 
 #: The options of a command that runs a sweep (``sweep``, ``table1``).
 RUN_OPTIONS = _shared(
-    "out", "jobs", "backend", "scheduler", "fresh", "quiet", "chunk_size", "figures", "with_bound"
+    "out", "jobs", "backend", "scheduler", "fresh", "quiet", "chunk_size", "figures",
+    "with_bound", "reuse", "oversubscribe",
+)  # fmt: skip
+SWEEP_OPTIONS = (
+    Opt("spec", Path, ..., (), "Sweep file (TOML), or a shipped sweep: table1, table1-plus."),
+    *RUN_OPTIONS,
 )
-SWEEP_OPTIONS = (Opt("spec", Path, ..., (), "Sweep file (TOML)."), *RUN_OPTIONS)
 TABLE1_OPTIONS = (
     Opt("seeds", int | None, None, ("--seeds",), "Seeds per cell (0..N-1) [default: 20]."),
     Opt("quick", bool, False, ("--quick",),
@@ -96,10 +116,44 @@ BOUND_OPTIONS = (
 
 def register(app: typer.Typer) -> None:
     """Add the commands ``sweep``, ``table1``, ``results`` and ``bound`` to ``app``."""
-    options_command(app, SWEEP_OPTIONS)(sweep)
-    options_command(app, TABLE1_OPTIONS)(table1)
-    options_command(app, RESULTS_OPTIONS)(results)
-    options_command(app, BOUND_OPTIONS)(bound)
+    options_command(app, SWEEP_OPTIONS)(_guarded(sweep))
+    options_command(app, TABLE1_OPTIONS)(_guarded(table1))
+    options_command(app, RESULTS_OPTIONS)(_guarded(results))
+    options_command(app, BOUND_OPTIONS)(_guarded(bound))
+
+
+class WorkerDied(ClickException):
+    """A worker process died: one line, status 1 (the runs stored before are kept)."""
+
+    exit_code = 1
+
+
+def _guarded(command):
+    """``command`` with the store's warnings as one line each and a dead worker as one line."""
+
+    @functools.wraps(command)
+    def run(o):
+        from ctograph.experiments.execute import ExecutionNote, WorkerError
+        from ctograph.experiments.parts import StoreWarning
+
+        def show(message, category, *args, **kwargs):
+            if issubclass(category, StoreWarning | ExecutionNote):
+                kind = "note" if issubclass(category, ExecutionNote) else "warning"
+                print(f"ctograph: {kind}: {' '.join(str(message).split())}", file=sys.stderr)
+            else:
+                default(message, category, *args, **kwargs)
+
+        with warnings.catch_warnings():
+            default = warnings.showwarning
+            warnings.showwarning = show
+            warnings.simplefilter("always", StoreWarning)
+            warnings.simplefilter("once", ExecutionNote)
+            try:
+                return command(o)
+            except WorkerError as exc:
+                raise WorkerDied(str(exc)) from None
+
+    return run
 
 
 def _compiling(label: str, quiet: bool):
@@ -119,14 +173,22 @@ def _run_and_report(sweep_obj, o) -> None:
     if o.with_bound:
         resolve_jobs(o.jobs)  # the bounds run locally, whatever the backend of the runs
     names = ", ".join(dict.fromkeys(c.algorithm for c in sweep_obj.controllers))
-    done = run_sweep(
-        sweep_obj, o.out, jobs=o.jobs, backend=o.backend, scheduler=o.scheduler, fresh=o.fresh,
-        quiet=o.quiet, chunk_size=o.chunk_size, compiling=_compiling(names, o.quiet),
-    )  # fmt: skip
+    with warnings.catch_warnings():
+        if o.quiet:
+            from ctograph.experiments.execute import ExecutionNote
+
+            warnings.simplefilter("ignore", ExecutionNote)
+        done = run_sweep(
+            sweep_obj, o.out, jobs=o.jobs, backend=o.backend, scheduler=o.scheduler,
+            fresh=o.fresh, quiet=o.quiet, chunk_size=o.chunk_size,
+            compiling=_compiling(names, o.quiet), reuse=o.reuse or (),
+            oversubscribe=o.oversubscribe,
+        )  # fmt: skip
     bound_run = None
     if o.with_bound:
         bound_run = compute_bounds(o.out, jobs=o.jobs, quiet=o.quiet,
-                                   compiling=_compiling("rho*", o.quiet))  # fmt: skip
+                                   compiling=_compiling("rho*", o.quiet),
+                                   oversubscribe=o.oversubscribe)  # fmt: skip
     res = Results.from_store(o.out, sweep_obj)
     write_report(res, o.out, figures=o.figures)
     if not o.quiet:
@@ -141,17 +203,28 @@ def _run_and_report(sweep_obj, o) -> None:
 def sweep(o) -> None:
     """Run a sweep file: every cell x controller x seed, resumable; then its report.
 
-    Runs already in the store are skipped, so the same command after an
-    interruption finishes the sweep. The store (Parquet, one row per run) and
-    the report go to --out (default results/<name>). With --bound, rho* of
-    every world is computed and stored too (as `ctograph bound DIR`).
+    SPEC is a sweep file, or the name of a sweep shipped in the package
+    (table1, table1-plus). Runs already in the store are skipped, so the same
+    command after an interruption finishes the sweep; with --reuse, runs that
+    other stores hold under the same run key are copied instead of run. The
+    store (Parquet, one row per run) and the report go to --out (default
+    results/<name>). With --bound, rho* of every world is computed and stored
+    too (as `ctograph bound DIR`).
     """
     from ctograph.experiments.sweep import load_sweep
 
     sweep_obj = load_sweep(o.spec)
-    if o.out is None:
-        o.out = Path("results") / sweep_obj.name
+    o.out = _out(o.out, Path("results") / sweep_obj.name)
     _run_and_report(sweep_obj, o)
+
+
+def _out(given: str | None, default: Path) -> Path:
+    """The store directory: --out, or ``default``; an empty --out is refused."""
+    if given is None:
+        return default
+    if not given.strip():
+        raise ConfigError(f"out={given!r}: must name a directory")
+    return Path(given)
 
 
 def table1(o) -> None:
@@ -177,8 +250,7 @@ def table1(o) -> None:
     if o.show_spec:
         sys.stdout.write(shipped_text("table1.toml") if not changes else sweep_obj.to_toml())
         return
-    if o.out is None:
-        o.out = Path("results") / ("table1-quick" if o.quick else "table1")
+    o.out = _out(o.out, Path("results") / ("table1-quick" if o.quick else "table1"))
     _run_and_report(sweep_obj, o)
 
 

@@ -41,6 +41,7 @@ from ctograph.experiments.execute import (
     load_here,
     local_pool,
     resolve_jobs,
+    worker_count,
 )
 from ctograph.experiments.schema import BOUND_COLUMNS
 
@@ -174,10 +175,12 @@ def bound_chunk(items: Sequence[tuple[str, object, int]]) -> dict[str, list]:
     return out
 
 
-def _execute(items, workers: int, chunk_size: int | None, compiling: Callable | None):
+def _execute(
+    items, workers: int, chunk_size: int | None, compiling: Callable | None, oversubscribe=False
+):
     """Chunks of ``items`` (one per world) and the iterator of their results."""
     chunks = pack([[item] for item in items], workers, chunk_size, MAX_CHUNK)
-    workers = min(workers, max(1, len(chunks)))
+    workers = worker_count(workers, len(chunks), oversubscribe)
     if items and (workers == 1 or local_pool() == "fork"):  # loky workers load their own
         load_here(lambda: warm_bounds(items), compiling)
     return execute(chunks, bound_chunk, workers), workers
@@ -226,6 +229,7 @@ def compute_bounds(
     chunk_size: int | None = None,
     on_part: Callable[[int], None] | None = None,
     compiling: Callable | None = None,
+    oversubscribe: bool = False,
 ) -> BoundRun:
     """Compute and store rho* of every world (cell, seed) of the sweep stored in ``root``.
 
@@ -248,6 +252,8 @@ def compute_bounds(
     compiling : callable, optional
         Returns a context manager entered while this process loads the
         kernels (see :func:`ctograph.experiments.runner.run_sweep`).
+    oversubscribe : bool, default False
+        Allow more local workers than cores.
 
     Returns
     -------
@@ -266,7 +272,7 @@ def compute_bounds(
     with store:
         store.prepare()
         todo = store.missing()
-        results, workers = _execute(todo, workers, chunk_size, compiling)
+        results, workers = _execute(todo, workers, chunk_size, compiling, oversubscribe)
         progress = Progress("rho*", "worlds", store.n_worlds, store.n_worlds - len(todo), quiet)
         store_results(results, store.write_part, progress, on_part)
     return BoundRun(

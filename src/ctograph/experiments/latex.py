@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ctograph.experiments.markdown import number_text
+from ctograph.experiments.markdown import number_text, what_text
 from ctograph.experiments.results import Results
 from ctograph.experiments.tables import (
     Cell,
@@ -69,7 +69,7 @@ def cell_tex(cell: Cell) -> str:
     return tex(str(cell))
 
 
-def _tabular(tables: tuple[Table, ...], width: int) -> list[str]:
+def _tabular(tables: tuple[Table, ...], width: int, paper: bool = True) -> list[str]:
     """One tabular of ``width`` value columns holding every table, a section after another."""
     out = [r"\begin{tabular}{ll" + "r" * width + "}", r"\toprule"]
     for i, table in enumerate(tables):
@@ -82,7 +82,8 @@ def _tabular(tables: tuple[Table, ...], width: int) -> list[str]:
             if j and row.opens_group:
                 out.append(r"\addlinespace")
             first = r"$\rho^*$" if row.what == "bound" else tex(row.label)
-            out.append(" & ".join([first, row.what, *map(cell_tex, row.cells), *pad]) + r" \\")
+            what = what_text(row, paper)
+            out.append(" & ".join([first, what, *map(cell_tex, row.cells), *pad]) + r" \\")
     return out + [r"\bottomrule", r"\end{tabular}"]
 
 
@@ -94,7 +95,8 @@ def to_latex(results: Results) -> str:
     out = [
         f"% ctograph sweep {sweep.name!r}: rho, mean (sd, ddof = 1) over "
         f"{seeds_text(sweep.seeds)}; {results.n_stored} of {sweep.n_runs} runs.",
-        "% Needs \\usepackage{booktabs}. \\dag: not above the previous controller.",
+        "% Needs \\usepackage{booktabs}."
+        + (" \\dag: not above the previous controller." if sweep.ranking else ""),
     ]
     if results.has_bounds:
         out.append(
@@ -102,12 +104,14 @@ def to_latex(results: Results) -> str:
             f"mean (sd) over seeds, {results.n_bounds} worlds. share: mean over seeds of "
             "rho / rho*-start on the same world."
         )
-    out += _tabular(tables.sections, width)
+    out += _tabular(tables.sections, width, tables.paper)
     if len(sweep.controllers) > 1:
         out += [
             "",
             "% Paired differences rho(upper) - rho(lower) on the same seeds: mean "
-            "[95% t interval]; $\\times$: interval below 0 (reversed); $\\sim$: it contains 0.",
-            *_tabular(tables.paired, width),
+            "[95% t interval]; "
+            + ("$\\times$: interval below 0 (reversed); " if sweep.ranking else "")
+            + "$\\sim$: it contains 0.",
+            *_tabular(tables.paired, width, tables.paper),
         ]
     return "\n".join(out) + "\n"

@@ -18,6 +18,8 @@ from ctograph.experiments.tables import (
     base_text,
     build_tables,
     controllers_text,
+    paired_legend,
+    pairs_text,
     ranking_text,
     seeds_text,
 )
@@ -57,17 +59,28 @@ def cell_text(cell: Cell) -> str:
     return str(cell)
 
 
-def _table(table: Table) -> list[str]:
-    out = ["| " + " | ".join([table.stub, "", *table.columns]) + " |"]
+def md(text: str) -> str:
+    """``text`` safe in a Markdown table cell (a ``|`` would end the cell)."""
+    return str(text).replace("|", "\\|")
+
+
+def what_text(row, paper: bool) -> str:
+    """The second column: the row's kind; nothing for ours when there is nothing else."""
+    return "" if row.what == "ours" and not paper else row.what
+
+
+def _table(table: Table, paper: bool = True) -> list[str]:
+    out = ["| " + " | ".join([table.stub, "", *map(md, table.columns)]) + " |"]
     out.append("|:--|:--|" + "--:|" * len(table.columns))
     for row in table.rows:
-        out.append("| " + " | ".join([row.label, row.what, *map(cell_text, row.cells)]) + " |")
+        cells = [md(row.label), what_text(row, paper), *(md(cell_text(c)) for c in row.cells)]
+        out.append("| " + " | ".join(cells) + " |")
     return out
 
 
 def _grid(grid: Grid) -> list[str]:
-    out = ["| " + " | ".join(grid.head) + " |", "|" + "--:|" * len(grid.head)]
-    return out + ["| " + " | ".join(map(cell_text, row)) + " |" for row in grid.rows]
+    out = ["| " + " | ".join(map(md, grid.head)) + " |", "|" + "--:|" * len(grid.head)]
+    return out + ["| " + " | ".join(md(cell_text(c)) for c in row) + " |" for row in grid.rows]
 
 
 def bound_legend(results: Results) -> str:
@@ -100,7 +113,7 @@ def to_markdown(results: Results) -> str:
     ]
     if tables.paper:
         out.append(f"- paper: the published values ({sweep.compare}); diff = ours − paper.")
-    if len(sweep.controllers) > 1:
+    if sweep.ranking:
         out.append(
             f"- {MARK_ORDER}: ours is not above the controller before it in the ranking "
             f"{ranking_text(sweep)} (that ordering does not hold in ours)."
@@ -108,21 +121,26 @@ def to_markdown(results: Results) -> str:
     if results.has_bounds:
         out.append(f"- {bound_legend(results)}")
     for table in tables.sections:
-        out += ["", f"## {table.title}", "", *_table(table)]
+        out += ["", f"## {md(table.title)}", "", *_table(table, tables.paper)]
     if tables.grid is not None:
         out += ["", "## All cells", "", *_grid(tables.grid)]
     if len(sweep.controllers) > 1:
+        if sweep.ranking and sweep.baseline is None:
+            legend = (
+                f"No mark: the ordering {ranking_text(sweep)} holds in ours (the interval is "
+                f"above 0); {MARK_REVERSED}: it is reversed (the interval is below 0); "
+                f"{MARK_UNRESOLVED}: not resolved (the interval contains 0)."
+            )
+        else:
+            legend = f"Pairs: {pairs_text(sweep)}. {paired_legend(sweep)}."
         out += [
             "",
             "## Paired differences",
             "",
             "rho(upper) − rho(lower) on the same seeds, hence identical worlds: mean over seeds "
-            "[95 % Student-t interval]. "
-            f"No mark: the ordering {ranking_text(sweep)} holds in ours (the interval is above "
-            f"0); {MARK_REVERSED}: it is reversed (the interval is below 0); "
-            f"{MARK_UNRESOLVED}: not resolved (the interval contains 0)."
+            f"[95 % Student-t interval]. {legend}"
             + (" paper: the difference of the published means." if tables.paper else ""),
         ]
         for table in tables.paired:
-            out += ["", f"### {table.title}", "", *_table(table)]
+            out += ["", f"### {md(table.title)}", "", *_table(table, tables.paper)]
     return "\n".join(out).rstrip() + "\n"

@@ -3,8 +3,10 @@
 - :func:`table_rows`: one row per (section, value, controller) of the Table 1
   layout, with the published values and, when bounds are stored, the share
   rho / rho*-start and one row per section value for rho* and rho*-start;
-- :func:`paired_rows`: one row per (section, value, adjacent pair of
-  controllers), the paired difference and its 95 % interval (docs/model.md §8);
+- :func:`paired_rows`: one row per (section, value, pair of controllers), the
+  paired difference and its 95 % interval (docs/model.md §8); the pairs are
+  the sweep's (:attr:`~ctograph.experiments.sweep.Sweep.pairs`: every
+  controller against the baseline, or the neighbours of the declared ranking);
 - :func:`cells_rows`: one row per (cell, controller).
 """
 
@@ -30,7 +32,8 @@ def table_rows(results: Results) -> list[dict[str, Any]]:
     sweep = results.sweep
     n, mean, sd = results.stats()
     lookup = published_lookup(sweep.compare)
-    pairs = [results.paired(k - 1, k) for k in range(1, len(sweep.controllers))]
+    expected = {k: sweep.expected_above(k) for k in range(len(sweep.controllers))}
+    pairs = {k: results.paired(lo, k) for k, lo in expected.items() if lo is not None}
     bounds = results.has_bounds
     if bounds:
         _, share_mean, share_sd = results.share()
@@ -43,9 +46,9 @@ def table_rows(results: Results) -> list[dict[str, Any]]:
         for value, c in zip(sec.values, sec.cells, strict=True):
             for k, ctrl in enumerate(sweep.controllers):
                 pub = lookup(sec.parameter, value, ctrl.algorithm) if lookup else None
-                above = None
-                if k > 0 and pairs[k - 1]["n"][c] > 0:
-                    above = bool(pairs[k - 1]["mean"][c] > 0)
+                above = None  # above the controller before it in the declared ranking
+                if k in pairs and pairs[k]["n"][c] > 0:
+                    above = bool(pairs[k]["mean"][c] > 0)
                 rows.append(
                     {
                         "section": sec.parameter,
@@ -87,12 +90,16 @@ def table_rows(results: Results) -> list[dict[str, Any]]:
 
 
 def paired_rows(results: Results) -> list[dict[str, Any]]:
-    """Long rows of the paired differences: one per (section, value, adjacent pair)."""
+    """Long rows of the paired differences: one per (section, value, pair of the sweep).
+
+    ``holds`` (upper above lower) only where the sweep's ranking expects that
+    order, else None; ``resolved``: the interval excludes 0.
+    """
     sweep = results.sweep
     lookup = published_lookup(sweep.compare)
     rows = []
     ctrls = sweep.controllers
-    pairs = [(k - 1, k, results.paired(k - 1, k)) for k in range(1, len(ctrls))]
+    pairs = [(lo, hi, results.paired(lo, hi)) for lo, hi in sweep.pairs]
     for sec in results.sections():
         for value, c in zip(sec.values, sec.cells, strict=True):
             for lo, hi, p in pairs:
@@ -116,7 +123,9 @@ def paired_rows(results: Results) -> list[dict[str, Any]]:
                         "ci_low": low,
                         "ci_high": high,
                         "paper_diff": paper,
-                        "holds": bool(m > 0) if math.isfinite(m) else None,
+                        "holds": bool(m > 0)
+                        if math.isfinite(m) and sweep.expects(lo, hi)
+                        else None,
                         "resolved": bool(low > 0 or high < 0) if math.isfinite(low) else None,
                     }
                 )

@@ -7,9 +7,15 @@ into
   group of rows ``ours`` (mean ± sd), ``paper`` and ``diff`` (when the sweep
   compares), ``share`` (when bounds are stored); then the group ``bound`` and
   ``start-aware`` of rho* and rho*-start;
-- one :class:`Table` of paired differences per section: for each adjacent
-  pair of controllers the rows ``ours`` (mean [95 % interval]) and ``paper``;
+- one :class:`Table` of paired differences per section: for each pair of the
+  sweep (every controller against the baseline, or the neighbours of its
+  ranking) the rows ``ours`` (mean [95 % interval]) and ``paper``;
 - for a grid sweep, a :class:`Grid` of every cell.
+
+The mark :data:`MARK_ORDER` (not above the controller before it) and the
+verdict "reversed" appear only where the sweep declares the order it
+expects (``ranking``); the published rows only where it compares with a
+table (``compare``).
 
 A cell of a table is a value that keeps its meaning (:class:`MeanSd`,
 :class:`Signed`, :class:`Paired`) or plain text; each writer decides how it
@@ -44,6 +50,8 @@ __all__ = [
     "base_text",
     "build_tables",
     "controllers_text",
+    "paired_legend",
+    "pairs_text",
     "ranking_text",
     "section_title",
     "seeds_text",
@@ -56,7 +64,7 @@ TITLES = {
     "target_speed": "Relative velocity (RV)",
     "update_rate": "Update rate (UR)",
 }
-MARK_ORDER = "†"  # ours not above the previous controller
+MARK_ORDER = "†"  # ours not above the controller before it in the declared ranking
 MARK_REVERSED = "✗"
 MARK_UNRESOLVED = "~"
 
@@ -89,7 +97,8 @@ class Paired:
     """A paired difference: ``mean [low, high]`` over ``n`` seeds and its verdict.
 
     ``verdict``: None (the ordering holds, or nothing to say), ``"reversed"``
-    (the interval is below 0) or ``"unresolved"`` (it contains 0).
+    (the ranking expects the pair's order and the interval is below 0) or
+    ``"unresolved"`` (it contains 0).
     """
 
     n: int
@@ -176,7 +185,8 @@ class Tables:
 def build_tables(results: Results, paper: bool = True) -> Tables:
     """The tables of ``results``; ``paper=False`` leaves the published values out."""
     paper = paper and results.sweep.compare is not None
-    grid = _grid(results) if results.sweep.mode == "grid" and results.sweep.sections else None
+    sweep = results.sweep
+    grid = _grid(results) if sweep.mode == "grid" and len(sweep.vary) > 1 else None
     sections, paired = _section_tables(results, paper), _paired_tables(results, paper)
     return Tables(results, paper, sections, paired, grid)
 
@@ -208,14 +218,14 @@ def _section_tables(results: Results, paper: bool) -> tuple[Table, ...]:
 
 
 def _paired_tables(results: Results, paper: bool) -> tuple[Table, ...]:
-    rows = {(r["section"], r["value"], r["lower"]): r for r in paired_rows(results)}
+    rows = {(r["section"], r["value"], r["lower"], r["upper"]): r for r in paired_rows(results)}
     ctrls = results.sweep.controllers
     tables = []
     for sec in results.sections():
         out = []
-        for k in range(1, len(ctrls)):
-            pair = f"{ctrls[k - 1].label} → {ctrls[k].label}"
-            found = [rows[(sec.parameter, v, ctrls[k - 1].label)] for v in sec.values]
+        for lo, hi in results.sweep.pairs:
+            pair = f"{ctrls[lo].label} → {ctrls[hi].label}"
+            found = [rows[(sec.parameter, v, ctrls[lo].label, ctrls[hi].label)] for v in sec.values]
             out.append(Row(pair, "ours", tuple(_paired(r) for r in found)))
             if paper:
                 out.append(Row(pair, "paper", tuple(Signed(r["paper_diff"], 2) for r in found)))
@@ -288,5 +298,25 @@ def controllers_text(sweep: Sweep) -> str:
 
 
 def ranking_text(sweep: Sweep) -> str:
-    """The controllers in ranking order: ``kmeans → hc → ...``."""
-    return " → ".join(c.label for c in sweep.controllers)
+    """The declared ranking: ``kmeans → hc → ...`` (empty if the sweep declares none)."""
+    return " → ".join(sweep.ranking)
+
+
+def pairs_text(sweep: Sweep) -> str:
+    """What the paired differences compare, in words."""
+    if sweep.baseline is None and sweep.ranking:
+        return f"neighbours in the ranking {ranking_text(sweep)}"
+    base = sweep.baseline if sweep.baseline is not None else sweep.controllers[0].label
+    return f"each controller against {base}"
+
+
+def paired_legend(sweep: Sweep, marks: tuple[str, str] = (MARK_REVERSED, MARK_UNRESOLVED)) -> str:
+    """The meaning of the paired differences' marks (``marks``: reversed, unresolved)."""
+    reversed_, unresolved = marks
+    text = f"{unresolved}: not resolved (the interval contains 0)"
+    if sweep.ranking:
+        text = (
+            f"{reversed_}: the ranking {ranking_text(sweep)} expects the pair's order and the "
+            f"interval is below 0 (reversed); " + text
+        )
+    return text

@@ -6,11 +6,12 @@ from ctograph.experiments.markdown import cell_text
 from ctograph.experiments.results import Results
 from ctograph.experiments.tables import (
     MARK_ORDER,
-    MARK_REVERSED,
-    MARK_UNRESOLVED,
+    Grid,
     Row,
     Table,
     build_tables,
+    paired_legend,
+    pairs_text,
     ranking_text,
     seeds_text,
 )
@@ -40,7 +41,9 @@ def print_report(results: Results, brief: bool = False, console=None) -> None:
     )
     for table in tables.sections:
         console.print(_section(table, tables.paper))
-    if len(sweep.controllers) > 1:
+    if tables.grid is not None:
+        console.print(_grid(tables.grid))
+    if sweep.ranking:
         console.print(f"{MARK_ORDER} not above the controller before it ({ranking_text(sweep)})")
     if results.has_bounds:
         console.print(
@@ -53,8 +56,8 @@ def print_report(results: Results, brief: bool = False, console=None) -> None:
     for table in tables.paired:
         console.print(_pairs(table))
     console.print(
-        f"mean over seeds of rho(upper) − rho(lower) [95 % t interval]; "
-        f"{MARK_REVERSED} reversed (interval below 0), {MARK_UNRESOLVED} unresolved (contains 0)"
+        f"mean over seeds of rho(upper) − rho(lower) [95 % t interval], {pairs_text(sweep)}; "
+        f"{paired_legend(sweep)}"
     )
 
 
@@ -92,6 +95,18 @@ def _style(row: Row, paper: bool = True) -> str | None:
     if row.what == "paper" or (row.what == "share" and not paper):
         return "dim"
     return None
+
+
+def _grid(grid: Grid):
+    """Every cell of a grid sweep: the varied fields, then mean ± sd of each controller."""
+    from rich.table import Table as RichTable
+
+    out = RichTable(title="All cells", title_justify="left")
+    for name in grid.head:
+        out.add_column(name, justify="right", no_wrap=True)
+    for row in grid.rows:
+        out.add_row(*(cell_text(c) for c in row))
+    return out
 
 
 def _pairs(table: Table):
