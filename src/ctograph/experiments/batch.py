@@ -18,14 +18,45 @@ from typing import TypeVar
 
 from ctograph.constraints import ConfigError
 
-__all__ = ["CHUNKS_PER_WORKER", "Progress", "check_chunk_size", "pack", "store_results"]
+__all__ = [
+    "CHUNKS_PER_WORKER",
+    "PLAN_NOTICE",
+    "Progress",
+    "check_chunk_size",
+    "pack",
+    "planning",
+    "store_results",
+]
 
 #: Chunks per worker the work is split into (load balance vs per-task overhead).
 CHUNKS_PER_WORKER = 8
 #: At least this many chunks (so that a progress bar moves and a resume loses little).
 MIN_CHUNKS = 16
 
+#: Plans of at least this many items are announced while they are made (a second or more).
+PLAN_NOTICE = 50_000
+
 T = TypeVar("T")
+
+
+@contextlib.contextmanager
+def planning(label: str, n_items: int, unit: str, quiet: bool):
+    """Say on standard error that a large plan is being made, and how long it took.
+
+    Expanding, keying and packing a million runs, and reading which of them a
+    store holds, takes seconds: plans of :data:`PLAN_NOTICE` items or more
+    are announced, so that a long silence is never a hang.
+    """
+    import sys
+
+    show = not quiet and n_items >= PLAN_NOTICE
+    if show:
+        print(f"{label}: planning {n_items:,} {unit} (their keys, what the store holds, the "
+              "chunks) ...", file=sys.stderr, flush=True)  # fmt: skip
+    t0 = time.perf_counter()
+    yield
+    if show:
+        print(f"{label}: planned in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
 
 def check_chunk_size(chunk_size) -> None:

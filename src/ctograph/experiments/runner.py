@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ctograph.constraints import ConfigError
-from ctograph.experiments.batch import Progress, check_chunk_size, pack, store_results
+from ctograph.experiments.batch import Progress, check_chunk_size, pack, planning, store_results
 from ctograph.experiments.execute import (
     BACKENDS,
     WorkerError,
@@ -252,14 +252,15 @@ def run_sweep(
         workers = max(1, sum(client.nthreads().values()))
     try:
         with store:
-            store.prepare()  # the lock first; then everything else
-            todo = store.missing()
-            n_skipped = sweep.n_runs - len(todo)
-            n_reused = 0
-            if sources and todo:
-                left = reuse_runs(store, todo, sources)
-                n_reused, todo = len(todo) - len(left), left
-            chunks = pack(world_groups(todo), workers or 1, chunk_size, MAX_CHUNK)
+            with planning(sweep.name, sweep.n_runs, "runs", quiet):
+                store.prepare()  # the lock first; then everything else
+                todo = store.missing()
+                n_skipped = sweep.n_runs - len(todo)
+                n_reused = 0
+                if sources and todo:
+                    left = reuse_runs(store, todo, sources)
+                    n_reused, todo = len(todo) - len(left), left
+                chunks = pack(world_groups(todo), workers or 1, chunk_size, MAX_CHUNK)
             if client is None:
                 workers = worker_count(workers, len(chunks), oversubscribe)
                 if todo and (workers == 1 or (backend == "local" and local_pool() == "fork")):
