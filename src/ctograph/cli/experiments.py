@@ -12,7 +12,6 @@ the command with one line and status 1, the runs stored before kept.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import functools
 import json

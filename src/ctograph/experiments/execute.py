@@ -41,6 +41,7 @@ __all__ = [
     "BACKENDS",
     "ExecutionNote",
     "WorkerError",
+    "check_workers",
     "connect",
     "execute",
     "limit_threads",
@@ -168,6 +169,24 @@ def connect(scheduler: str):
     except Exception as exc:  # OSError, TimeoutError, ValueError, ...
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise ConfigError(f"{where}: cannot connect ({reason})") from None
+
+
+def check_workers(client, check: Callable, *args) -> None:
+    """Run ``check(*args)`` on every worker of ``client``; ConfigError with the first complaint.
+
+    ``check`` returns None when the worker can do the work, else one line
+    saying why (a controller's module it cannot import, say).
+    """
+    try:
+        answers = client.run(check, *args, on_error="return")
+    except Exception as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(f"scheduler: its workers cannot be asked ({reason})") from None
+    for worker, answer in sorted(answers.items()):
+        if isinstance(answer, BaseException):
+            answer = " ".join(str(answer).split()) or type(answer).__name__
+        if answer is not None:
+            raise ConfigError(f"scheduler: worker {worker}: {answer}")
 
 
 def _probe(scheduler: str, where: str) -> None:

@@ -32,6 +32,7 @@ from ctograph.experiments.batch import Progress, check_chunk_size, pack, plannin
 from ctograph.experiments.execute import (
     BACKENDS,
     WorkerError,
+    check_workers,
     connect,
     execute,
     limit_threads,
@@ -45,7 +46,15 @@ from ctograph.experiments.schema import RESULT_COLUMNS
 from ctograph.experiments.store import Store
 from ctograph.experiments.sweep import Sweep, Task
 
-__all__ = ["MAX_CHUNK", "SweepRun", "run_chunk", "run_sweep", "warm_runs", "world_groups"]
+__all__ = [
+    "MAX_CHUNK",
+    "SweepRun",
+    "controllers_missing",
+    "run_chunk",
+    "run_sweep",
+    "warm_runs",
+    "world_groups",
+]
 
 #: Most runs per chunk (and per stored part).
 MAX_CHUNK = 256
@@ -151,6 +160,18 @@ def run_chunk(tasks: list[Task]) -> dict[str, list]:
     return out
 
 
+def controllers_missing(names: list[str]) -> str | None:
+    """On a worker: None if every controller of ``names`` resolves there, else why not."""
+    from ctograph.controllers.base import resolve
+
+    for name in names:
+        try:
+            resolve(name)
+        except Exception as exc:  # ConfigError, or anything the module raises on import
+            return f"controller {name!r}: {' '.join(str(exc).split())}"
+    return None
+
+
 def world_groups(tasks: list[Task]) -> list[list[Task]]:
     """The tasks by world (cell, seed), seed by seed, so that every chunk mixes cells."""
     ordered = sorted(tasks, key=lambda t: (t.seed, t.cell, t.controller))
@@ -248,9 +269,10 @@ def run_sweep(
     store = Store.open(out, sweep, fresh=fresh)
     sources = find_stores(reuse, exclude=out) if reuse else []
     client = connect(scheduler) if workers is None else None
-    if client is not None:
-        workers = max(1, sum(client.nthreads().values()))
     try:
+        if client is not None:
+            workers = max(1, sum(client.nthreads().values()))
+            check_workers(client, controllers_missing, [c.algorithm for c in sweep.controllers])
         with store:
             with planning(sweep.name, sweep.n_runs, "runs", quiet):
                 store.prepare()  # the lock first; then everything else

@@ -286,15 +286,18 @@ class Store:
 
     def _prepare_locked(self) -> None:
         check_store_root(self.root)  # as it is now that no one else can change it
-        if self._fresh:
-            remove(self.root)
         found = self.runs.scan()
-        if found.foreign:
-            path, why = found.foreign[0]
+        bounds = bound_parts(self.root).scan().foreign if self._fresh else []
+        for folder, (path, why) in [(RUNS, f) for f in found.foreign] + [
+            (BOUNDS, f) for f in bounds
+        ]:
             raise StoreError(
-                f"out={str(self.root)!r}: {path.name} in {RUNS}/ is not a part of this store "
+                f"out={str(self.root)!r}: {path.name} in {folder}/ is not a part of this store "
                 f"({why}); nothing is touched (move it away)"
             )
+        if self._fresh:
+            remove(self.root)
+            found = self.runs.scan()
         foreign = self.stored - set(self.sweep.keys)
         if foreign:
             other = _manifest_name(self.root)

@@ -536,9 +536,12 @@ def _parse_compare(value, root, fail):
     path = Path(value)
     if not path.is_absolute() and root is not None:
         path = Path(root) / path
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         fail(f"compare={_short(value)}: no such file (must be 'table1' or the path of a CSV file)")
-    read_published(path)  # validates the columns, raises ConfigError
+    try:
+        read_published(path)  # validates the file and its columns
+    except ConfigError as exc:
+        fail(str(exc))
     return str(path.resolve())
 
 
