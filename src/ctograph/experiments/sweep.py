@@ -3,10 +3,12 @@
 A sweep file (TOML) names a base scenario, the parameters to vary, the
 controllers and the seeds::
 
-    name = "sr-sweep"
+    name = "sr-sweep"               # the store's folder: results/sr-sweep
     mode = "one-at-a-time"          # or "grid"; default "one-at-a-time"
     compare = "table1"              # optional: the paper's Table 1, or a CSV path
     seeds = { start = 0, count = 20 }   # or a list: seeds = [0, 1, 2]
+    baseline = "kmeans"             # optional: paired differences against this label
+    ranking = ["kmeans", "hchp"]    # optional: the order expected, weakest first
 
     [base]                          # Scenario fields; model defaults (§1-§5) for the rest
     n_steps = 1500
@@ -28,10 +30,20 @@ does: the cells are the base with one field changed, and a configuration that
 appears in several sections (the base itself, usually) is one cell, run once
 per seed and controller. ``grid`` runs the Cartesian product of all values.
 
+The paired differences compare every controller with ``baseline`` if it is
+given, else the neighbours of ``ranking`` if it is given, else every
+controller with the first. The report marks a controller that is not above
+the one before it in ``ranking`` only where a ranking is declared.
+
 A run is fixed by ``(scenario, seed)`` and identified by :func:`run_key`.
-Everything is validated when the file is read, before anything runs; errors are
-:class:`~ctograph.constraints.ConfigError` with a one-line message naming the
-file and the entry.
+Everything is validated when the file is read, before anything runs or is
+expanded; errors are :class:`~ctograph.constraints.ConfigError` with a one-line
+message naming the file and the entry. The name is one folder name of safe
+characters (it names the store), the labels ``rho*`` and ``rho*-start`` are
+the bounds', seeds are below 2^63 (they are stored as 64-bit integers), and a
+plan may hold at most :data:`MAX_CELLS` cells and :data:`MAX_RUNS` runs (what
+is beyond is refused with its size, before anything is expanded). A sweep
+shipped with the package (``table1``, ``table1-plus``) loads by its name.
 """
 
 from __future__ import annotations
@@ -64,6 +76,7 @@ __all__ = [
     "load_sweep",
     "parse_sweep",
     "run_key",
+    "shipped_sweep",
     "table1_sweep",
 ]
 
