@@ -32,9 +32,15 @@ def test_parts_hold_their_keys_and_read_back(tmp_path):
     assert table.num_rows == 3 and table.schema == store.schema()
     assert sorted(table.column("name").to_pylist()) == ["a", "a", "b"]
     # one key column: the keys are its values
-    single = PartStore(tmp_path / "f", COLUMNS, ("name",))
-    single.scan()
-    assert single.stored == {"a", "b"}
+    single = PartStore(tmp_path / "g", COLUMNS, ("name",))
+    single.write(rows("ab", [0, 0]))
+    single.write(rows("c", [0]))
+    again = PartStore(tmp_path / "g", COLUMNS, ("name",))
+    assert again.scan().duplicate == [] and again.stored == {"a", "b", "c"}
+    # read by name alone, the parts of "f" both hold "a": one of them is reported, not counted
+    overlapping = PartStore(tmp_path / "f", COLUMNS, ("name",))
+    found = overlapping.scan()
+    assert len(found.duplicate) == 1 and overlapping.stored in ({"a"}, {"a", "b"})
 
 
 def test_a_key_is_written_once(tmp_path):

@@ -272,7 +272,7 @@ def _special_files(workdir: Path) -> list[tuple[str, str]]:
         ("fifo.toml", "not a regular file"),
         ("broken.toml", "broken symbolic link"),
         ("latin1.toml", "not UTF-8"),
-        ("huge.toml", "more than the 64,000,000"),
+        ("huge.toml", "65,000,000 bytes, over the"),
         ("folder.toml", "is a directory"),
         ("missing.toml", "nor a shipped sweep"),
     ]

@@ -8,6 +8,7 @@ import pytest
 
 import ctograph
 from ctograph.constraints import ConfigError
+from ctograph.experiments.parts import StoreWarning
 from ctograph.experiments.runner import run_sweep
 from ctograph.experiments.schema import run_columns
 from ctograph.experiments.store import Store, load, read_sweep
@@ -81,8 +82,12 @@ def test_unreadable_part_is_redone(tmp_path):
     full = load(tmp_path).drop(columns="wall_seconds")
     victim = parts(tmp_path)[0]
     victim.write_bytes(victim.read_bytes()[:50])  # a torn part
-    done = run_sweep(s, tmp_path, jobs=1, chunk_size=8)
+    victim_bytes = victim.read_bytes()
+    with pytest.warns(StoreWarning, match=rf"{victim.name}: cannot be read \(torn\?\); set aside"):
+        done = run_sweep(s, tmp_path, jobs=1, chunk_size=8)
     assert done.n_done == 8 and not victim.exists()
+    kept = tmp_path / "runs" / "_set_aside" / victim.name
+    assert kept.read_bytes() == victim_bytes  # kept byte for byte, not counted
     pd.testing.assert_frame_equal(load(tmp_path).drop(columns="wall_seconds"), full)
 
 

@@ -195,7 +195,11 @@ def _probe(scheduler: str, where: str) -> None:
 
     from distributed.comm import connect as comm_connect
 
+    connected = []
+
     async def identity():
+        await _reach(scheduler)
+        connected.append(True)
         comm = await comm_connect(scheduler, timeout=CONNECT_SECONDS)
         try:
             await comm.write({"op": "identity", "reply": True})
@@ -206,6 +210,10 @@ def _probe(scheduler: str, where: str) -> None:
     try:
         answer = asyncio.run(asyncio.wait_for(identity(), CONNECT_SECONDS))
     except TimeoutError:
+        if not connected:  # unreachable: no TCP connection at all within the time
+            raise ConfigError(
+                f"{where}: cannot connect (no connection within {CONNECT_SECONDS:g} s)"
+            ) from None
         raise ConfigError(
             f"{where}: no answer within {CONNECT_SECONDS:g} s (is it a Dask scheduler?)"
         ) from None
@@ -214,6 +222,24 @@ def _probe(scheduler: str, where: str) -> None:
         raise ConfigError(f"{where}: cannot connect ({reason})") from None
     if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
         raise ConfigError(f"{where}: answers, but not as a Dask scheduler")
+
+
+async def _reach(scheduler: str) -> None:
+    """Open and close a plain connection to a TCP scheduler (OSError at once if refused).
+
+    Dask's own connect retries a refused connection until its timeout, which
+    would make a closed port look like a server that does not answer.
+    """
+    import asyncio
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    scheme, location = parse_address(scheduler)
+    if scheme not in ("tcp", "tls"):
+        return
+    host, port = parse_host_port(location)
+    _, writer = await asyncio.open_connection(host, port)
+    writer.close()
 
 
 def execute(
@@ -312,8 +338,9 @@ class ForkPool:
         from concurrent.futures import ProcessPoolExecutor
 
         limit_threads()
-        before = set(multiprocessing.active_children())
         context = multiprocessing.get_context("fork")
+        started = context.Semaphore(0)
+        before = set(multiprocessing.active_children())
         # which process runs which chunk (pid, 0 once done): shared memory the workers inherit
         self._running = context.RawArray("q", max(1, len(chunks)))
         self._n_chunks = len(chunks)
@@ -321,17 +348,34 @@ class ForkPool:
             workers,
             mp_context=context,
             initializer=_start_worker,
-            initargs=(os.getpid(), self._running),
+            initargs=(os.getpid(), started, self._running),
         )
         try:
             self._futures = [
                 self._pool.submit(_tracked, task, i, chunk) for i, chunk in enumerate(chunks)
             ]
-        finally:  # the first submit forked them all
             self.processes = [p for p in multiprocessing.active_children() if p not in before]
-            if not hasattr(self, "_futures"):
-                self._stop(kill=True)
+            self._wait_started(started)
+        except BaseException:
+            self.processes = [p for p in multiprocessing.active_children() if p not in before]
+            self._stop(kill=True)
+            raise
         self._gen = self._results()
+
+    def _wait_started(self, started) -> None:
+        """Return once every worker runs (so none still holds what a fork closes).
+
+        A worker has run the at-fork hooks (which close the store's lock, see
+        :mod:`ctograph.experiments.lock`) before it signals; waiting for all of
+        them makes "the lock goes with this process" hold from the moment this
+        returns, however late the system schedules a new worker.
+        """
+        waiting = len(self.processes)
+        while waiting:
+            if started.acquire(timeout=0.1):
+                waiting -= 1
+            elif not any(p.is_alive() for p in self.processes):
+                return  # they died at start; the results say how
 
     def __iter__(self) -> Iterator:
         return self._gen
@@ -404,8 +448,8 @@ def _tracked(task: Callable, index: int, chunk):
     return result
 
 
-def _start_worker(parent_pid: int, running=None) -> None:
-    """In a forked worker: leave Ctrl-C to the main process, and die with it."""
+def _start_worker(parent_pid: int, started=None, running=None) -> None:
+    """In a forked worker: leave Ctrl-C to the main process, and die with it; then say so."""
     global _RUNNING
     _RUNNING = running
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -416,6 +460,8 @@ def _start_worker(parent_pid: int, running=None) -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent_pid:  # the main process died before prctl
         os._exit(1)
+    if started is not None:
+        started.release()
 
 
 def load_here(load: Callable[[], None], compiling: Callable | None = None) -> None:

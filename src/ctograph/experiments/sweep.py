@@ -59,11 +59,11 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ctograph.config import ALIASES, Scenario
+from ctograph.config import ALIASES, Scenario, read_toml
 from ctograph.constraints import ConfigError
 from ctograph.controllers import ControllerSpec
 from ctograph.experiments.published import BUILTIN_COMPARE, read_published
-from ctograph.experiments.shipped import SHIPPED_SWEEPS, read_user_text, shipped_text
+from ctograph.experiments.shipped import SHIPPED_SWEEPS, shipped_text
 
 __all__ = [
     "Cell",
@@ -396,8 +396,11 @@ def load_sweep(path) -> Sweep:
         return shipped_sweep(str(path))
     source = f"sweep file {str(path)!r}"
     shipped = ", ".join(SHIPPED_SWEEPS)
-    text = read_user_text(path, source, missing=f"no such file (nor a shipped sweep: {shipped})")
-    data = _toml(text, source)
+    if not path.exists():
+        if path.is_symlink():
+            raise ConfigError(f"{source}: a broken symbolic link")
+        raise ConfigError(f"{source}: no such file (nor a shipped sweep: {shipped})")
+    data = read_toml(path, source)
     if "name" not in data:
         if not NAME_PATTERN.fullmatch(path.stem):
             raise ConfigError(
@@ -406,15 +409,6 @@ def load_sweep(path) -> Sweep:
             )
         data["name"] = path.stem
     return parse_sweep(data, source=source, root=path.parent)
-
-
-def _toml(text: str, source: str) -> dict:
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise ConfigError(f"{source}: nested too deeply to be a sweep file") from None
 
 
 def shipped_sweep(name: str) -> Sweep:
