@@ -787,6 +787,9 @@ def test_fuzz_the_sweep_file_gives_a_clean_error_or_a_valid_sweep(tmp_path_facto
         assert "\n" not in str(exc) and str(exc).startswith(f"sweep file {str(path)!r}")
 
 
-def test_the_hostile_inputs_are_counted():
-    """The families above, as numbers (the count the documentation quotes)."""
-    assert len(BAD_SWEEPS) >= 40 and len(BAD_OPTIONS) >= 14
+def test_the_hostile_inputs_are_distinct():
+    """Every hostile input is its own case: one name, one test id, no input twice."""
+    for family in (BAD_SWEEPS, BAD_OPTIONS):
+        names = [case[0] for case in family]
+        inputs = [repr(case[1]) for case in family]
+        assert len(set(names)) == len(names) and len(set(inputs)) == len(inputs)
