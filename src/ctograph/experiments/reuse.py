@@ -25,6 +25,10 @@ __all__ = ["find_stores", "reuse_runs"]
 #: Most rows copied per part.
 PART_ROWS = 4096
 
+#: The per-step counts column: optional in a source (stores made without it have none).
+_COUNTS = "counts"
+_REQUIRED = tuple(c for c in RESULT_COLUMNS if c != _COUNTS)
+
 
 def find_stores(paths: Iterable, exclude=None) -> list[Path]:
     """The store directories among ``paths`` and their sub-directories (one level down).
@@ -54,7 +58,9 @@ def reuse_runs(store: Store, todo: Sequence[Task], sources: Sequence[Path]) -> l
     """Copy into ``store`` the rows of ``todo`` that ``sources`` hold; the tasks still to run.
 
     Call it with ``store`` prepared (its lock held). A source row is taken
-    when its ``run_key`` is a task's key and it has every result column.
+    when its ``run_key`` is a task's key and it has every result column; the
+    per-step ``counts`` are optional (a store made without them has none),
+    except for a task that keeps counts, which takes only a row that has them.
     """
     import pyarrow.parquet as pq
 
@@ -68,17 +74,22 @@ def reuse_runs(store: Store, todo: Sequence[Task], sources: Sequence[Path]) -> l
             try:
                 pf = pq.ParquetFile(path)
                 names = pf.schema_arrow.names
-                if "run_key" not in names or any(c not in names for c in RESULT_COLUMNS):
+                if "run_key" not in names or any(c not in names for c in _REQUIRED):
                     continue
+                present = [c for c in RESULT_COLUMNS if c in names]
                 keys = pf.read(columns=["run_key"], use_threads=False).column(0).to_pylist()
                 hits = [i for i, k in enumerate(keys) if k in wanted and k not in found]
                 if not hits:
                     continue
-                table = pf.read(columns=["run_key", *RESULT_COLUMNS], use_threads=False)
+                table = pf.read(columns=["run_key", *present], use_threads=False)
             except Exception:
                 warn(f"{path}: cannot be read (torn?); no run reused from it")
                 continue
-            cols = {c: table.column(c).to_pylist() for c in RESULT_COLUMNS}
+            cols = {c: table.column(c).to_pylist() for c in present}
+            cols.setdefault(_COUNTS, [None] * len(keys))
+            hits = [
+                i for i in hits if cols[_COUNTS][i] is not None or not wanted[keys[i]].keep_counts
+            ]
             for i in hits:
                 found[keys[i]] = {c: cols[c][i] for c in RESULT_COLUMNS}
     keys = [t.key for t in todo if t.key in found]

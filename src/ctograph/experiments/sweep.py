@@ -84,7 +84,7 @@ MODES = ("one-at-a-time", "grid")
 
 _TOP_KEYS = (
     "name", "description", "mode", "compare", "seeds", "base", "vary", "controllers",
-    "baseline", "ranking",
+    "baseline", "ranking", "keep_counts",
 )  # fmt: skip
 _CONTROLLER_KEYS = ("name", "label", "params")
 #: Keys of a controller that belong in [[controllers]], not among the scenario's fields.
@@ -224,6 +224,7 @@ class Task(NamedTuple):
     seed: int
     scenario: Scenario
     spec: ControllerSpec
+    keep_counts: bool = False  #: store the run's per-step counts (the sweep's ``keep_counts``)
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,6 +250,8 @@ class Sweep:
     ranking : tuple of str
         Labels in the order the sweep expects, weakest first (the paper's ranking,
         say): the report marks a controller of it that is not above the one before.
+    keep_counts : bool
+        Store each run's per-step counts too (``ctograph results DIR --over-time``).
     """
 
     name: str
@@ -263,6 +266,7 @@ class Sweep:
     sections: tuple[Section, ...] = ()
     baseline: str | None = None
     ranking: tuple[str, ...] = ()
+    keep_counts: bool = False
 
     # ----------------------------------------------------------- expansion
     @cached_property
@@ -274,7 +278,8 @@ class Sweep:
             for k, spec in enumerate(specs):
                 key = _keyer(cell.scenario, spec)
                 out.extend(
-                    Task(key(seed), cell.index, k, seed, cell.scenario, spec) for seed in self.seeds
+                    Task(key(seed), cell.index, k, seed, cell.scenario, spec, self.keep_counts)
+                    for seed in self.seeds
                 )
         return tuple(out)
 
@@ -357,6 +362,8 @@ class Sweep:
         d["base"] = self.base.to_dict()
         d["vary"] = {name: list(values) for name, values in self.vary}
         d["controllers"] = [c.to_dict() for c in self.controllers]
+        if self.keep_counts:
+            d["keep_counts"] = True
         return d
 
     def to_json(self) -> str:
@@ -366,7 +373,8 @@ class Sweep:
         """The sweep as a sweep file (TOML)."""
         d = self.to_dict()
         lines = []
-        for key in ("name", "description", "mode", "compare", "baseline", "ranking", "seeds"):
+        for key in ("name", "description", "mode", "compare", "baseline", "ranking", "seeds",
+                    "keep_counts"):  # fmt: skip
             if key in d:
                 lines.append(f"{key} = {_toml_value(d[key])}")
         lines += ["", "[base]"] + [f"{k} = {_toml_value(v)}" for k, v in d["base"].items()]
@@ -478,6 +486,9 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
             f"baseline={_short(baseline)}: must be the label of a controller ({', '.join(labels)})"
         )
     ranking = _parse_ranking(data.get("ranking"), labels, fail)
+    keep_counts = data.get("keep_counts", False)
+    if not isinstance(keep_counts, bool):
+        fail(f"keep_counts={_short(keep_counts)}: must be true or false")
     _check_plan(mode, vary, len(controllers), len(seeds), fail)
     cells, sections = _expand(mode, base, vary)
     return Sweep(
@@ -493,6 +504,7 @@ def parse_sweep(data: dict[str, Any], source: str = "sweep", root: Path | None =
         sections=sections,
         baseline=baseline,
         ranking=ranking,
+        keep_counts=keep_counts,
     )
 
 
