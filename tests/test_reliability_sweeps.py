@@ -469,6 +469,24 @@ def test_identical_runs_are_reused_not_run_and_the_source_is_untouched(workdir, 
     assert set(load(out).controller) == {"h", "random"}  # this sweep's labels
 
 
+def test_reuse_takes_counts_only_from_rows_that_have_them(workdir):
+    plain = workdir / "results" / "plain-runs"
+    run_sweep(parse_sweep(_data(name="plain-runs")), plain, jobs=1)
+    counting = parse_sweep(_data(name="counting", keep_counts=True))
+    done = run_sweep(counting, workdir / "counting", jobs=1, reuse=[workdir / "results"])
+    assert done.n_reused == 0 and done.n_done == counting.n_runs  # no counts there: run again
+    assert load(workdir / "counting").counts.notna().all()
+    again = parse_sweep(_data(name="again", keep_counts=True))
+    done = run_sweep(again, workdir / "again", jobs=1, reuse=[workdir / "counting"])
+    assert done.n_reused == again.n_runs
+    cols = [c for c in load(workdir / "again").columns if c not in ("wall_seconds", "sweep")]
+    pd.testing.assert_frame_equal(load(workdir / "again")[cols], load(workdir / "counting")[cols])
+    # a sweep without counts reuses the counting store's rows, and keeps no counts
+    done = run_sweep(parse_sweep(_data(name="none")), workdir / "none", jobs=1,
+                     reuse=[workdir / "counting"])  # fmt: skip
+    assert done.n_reused == counting.n_runs and load(workdir / "none").counts.isna().all()
+
+
 def test_the_shipped_sweeps_run_by_name(workdir, capsys):
     assert load_sweep("table1-plus").controllers[-1].label == "greedy-predictive"
     assert load_sweep("table1").n_runs == 1040

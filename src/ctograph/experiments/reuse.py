@@ -60,7 +60,8 @@ def reuse_runs(store: Store, todo: Sequence[Task], sources: Sequence[Path]) -> l
     Call it with ``store`` prepared (its lock held). A source row is taken
     when its ``run_key`` is a task's key and it has every result column; the
     per-step ``counts`` are optional (a store made without them has none),
-    except for a task that keeps counts, which takes only a row that has them.
+    except for a task that keeps counts, which takes only a row that has them
+    (and a task that does not keep them stores none, as if it ran now).
     """
     import pyarrow.parquet as pq
 
@@ -96,5 +97,7 @@ def reuse_runs(store: Store, todo: Sequence[Task], sources: Sequence[Path]) -> l
     for start in range(0, len(keys), PART_ROWS):
         block = keys[start : start + PART_ROWS]
         results = {"run_key": block, **{c: [found[k][c] for k in block] for c in RESULT_COLUMNS}}
+        # as a run made now: counts only where the task keeps them
+        results[_COUNTS] = [found[k][_COUNTS] if wanted[k].keep_counts else None for k in block]
         store.write_part(results)
     return [t for t in todo if t.key not in found]
