@@ -12,6 +12,8 @@
   every cell, as small multiples: rho against one varied parameter, one panel
   per combination of the others' values.
 
+They carry the credit that a shipped map's data requires (``--graph helsinki``:
+"(c) OpenStreetMap contributors") when one of the sweep's worlds is on it.
 Each figure is written whole or not at all (:func:`ctograph.atomic.atomic_path`).
 """
 
@@ -27,7 +29,7 @@ from ctograph.atomic import atomic_path
 from ctograph.experiments.published import published_lookup
 from ctograph.experiments.results import Results
 from ctograph.experiments.summary import paired_rows
-from ctograph.experiments.tables import section_title, value_text
+from ctograph.experiments.tables import map_credit, section_title, value_text
 
 __all__ = ["MAX_PANELS", "plot_all", "plot_grid", "plot_paired", "plot_section"]
 
@@ -76,6 +78,13 @@ def _x_axis(ax, x: np.ndarray, values, labels) -> None:
     ax.set_xticks(x[order], [value_text(values[i]) for i in order])
 
 
+def _credit(fig, sweep) -> None:
+    """The map data's attribution in the figure's corner, if a world is on a shipped map."""
+    credit = map_credit(sweep)
+    if credit:
+        fig.text(0.005, 0.005, credit, fontsize=6, color="0.35")
+
+
 def plot_section(results: Results, section, path) -> Path:
     """rho against ``section.parameter``, one line per controller; saved to ``path``."""
     plt = _pyplot()
@@ -122,6 +131,7 @@ def plot_section(results: Results, section, path) -> Path:
     ax.set_title(f"{sweep.name}: rho vs {section.parameter} (mean ± sd, {len(sweep.seeds)} seeds)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2 if lookup else 1)
+    _credit(fig, sweep)
     return _save(fig, path)
 
 
@@ -169,6 +179,7 @@ def plot_paired(results: Results, path) -> Path | None:
         f"{sweep.name}: paired differences on identical worlds"
         + (" (dashed: paper)" if sweep.compare else "")
     )
+    _credit(fig, sweep)
     return _save(fig, path)
 
 
@@ -241,6 +252,7 @@ def plot_grid(results: Results, folder) -> list[Path]:
             + part,
             fontsize=10,
         )
+        _credit(fig, sweep)
         fig.tight_layout()
         name = "grid.png" if len(pages) == 1 else f"grid-{p + 1}.png"
         out.append(_save(fig, Path(folder) / name))
