@@ -23,7 +23,15 @@ from ctograph import units
 from ctograph.constraints import Boolean, ConfigError, Interval, Options, check
 from ctograph.graph import RoadGraph
 
-__all__ = ["ALIASES", "CONSTRAINTS", "ConfigError", "ROAD_CONSTRAINTS", "Scenario", "resolve_paths"]
+__all__ = [
+    "ALIASES",
+    "CONSTRAINTS",
+    "ConfigError",
+    "ROAD_CONSTRAINTS",
+    "Scenario",
+    "TRAFFIC_CONSTRAINTS",
+    "resolve_paths",
+]
 
 #: The paper's names of some fields, accepted on the command line.
 ALIASES = {"sr": "sensor_range", "rv": "target_speed", "ur": "update_rate"}
@@ -99,9 +107,16 @@ ROAD_CONSTRAINTS = {
                 "the camera's full field of view in degrees; with altitude sets sensor_range"),
 }  # fmt: skip
 CONSTRAINTS.update(ROAD_CONSTRAINTS)
+
+# ---- real traffic (docs/traffic.md): fields added after 0.2 ---------------------------------
+TRAFFIC_CONSTRAINTS = {
+    "target_motion": (Options(("random-walk", "trips")),
+                      "how targets move: uniform turns, or shortest-path trips, model §2"),
+}  # fmt: skip
+CONSTRAINTS.update(TRAFFIC_CONSTRAINTS)
 #: Fields that enter a run's key only when they differ from their default, so that the keys
 #: of runs stored before they existed stay what they were.
-KEY_OPTIONAL = (*ROAD_CONSTRAINTS, "graph_digest")
+KEY_OPTIONAL = (*ROAD_CONSTRAINTS, "graph_digest", *TRAFFIC_CONSTRAINTS)
 
 
 @dataclass(frozen=True)
@@ -153,6 +168,9 @@ class Scenario:
         sha256 of the graph's source (its file's bytes), filled in on
         validation; given (as in a stored sweep), it is trusted and the file
         is not read until a world is built.
+    target_motion : {"random-walk", "trips"}, default "random-walk"
+        How targets move (docs/traffic.md): uniform turns at every vertex, or
+        shortest-path trips to destinations drawn uniformly among the vertices.
     """
 
     width: float = 150.0
@@ -178,6 +196,8 @@ class Scenario:
     altitude: float = 0.0
     fov_deg: float = 0.0
     graph_digest: str = ""
+    # ---- real traffic (TRAFFIC_CONSTRAINTS) ----
+    target_motion: str = "random-walk"
 
     def __post_init__(self):
         for name, (constraint, note) in CONSTRAINTS.items():

@@ -28,7 +28,17 @@ import numpy as np
 from ctograph import __version__, metric
 from ctograph import step as step_np
 from ctograph._kernels.fastcall import FastCall, layout
-from ctograph._kernels.state import COMMANDS, STEP, Keys, State, TargetState, Tracks, new_work
+from ctograph._kernels.state import (
+    COMMANDS,
+    STEP,
+    Keys,
+    State,
+    TargetState,
+    Tracks,
+    Traffic,
+    new_work,
+    no_traffic,
+)
 from ctograph.config import Scenario
 from ctograph.constraints import ConfigError
 from ctograph.controllers import Controller, ControllerSpec, StateView
@@ -36,6 +46,7 @@ from ctograph.controllers.compiled import CompiledController, rules_of
 from ctograph.resources import check_memory, run_bytes
 from ctograph.result import RunResult
 from ctograph.targets import positions
+from ctograph.traffic import build_traffic, route_bytes
 from ctograph.world import World
 
 __all__ = ["BACKENDS", "ControllerOutputError", "Simulation", "Snapshot", "simulate"]
@@ -94,6 +105,22 @@ def _check_crossings(scenario, graph) -> None:
             f"{scenario.target_speed / shortest:.3g} vertices a step on this graph (shortest "
             f"edge {shortest:.3g} field units); at most {MAX_CROSSINGS:,} (model §2)"
         )
+
+
+def _traffic_of(world: World, controller) -> Traffic:
+    """The run's Traffic record: the motion model's tables, and turn counts if the
+    controller predicts with learned turns (docs/traffic.md)."""
+    s = world.scenario
+    params = getattr(controller, "params", None) or {}
+    learn = params.get("predictor") == "learned"
+    if s.target_motion == "random-walk" and not learn:
+        return no_traffic()
+    routes = None
+    if s.target_motion == "trips":
+        v = world.graph.n_vertices
+        check_memory({"route table": 2 * route_bytes(v)}, f"the route table of {v:,} vertices")
+        routes = world.routes
+    return build_traffic(s.target_motion, world.graph, s.n_targets, learn, routes)
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
@@ -203,6 +230,7 @@ class Simulation:
             targets,
             positions(world.graph, targets, "numpy" if backend == "numpy" else "numba"),
             np.zeros(2, dtype=np.int64),
+            _traffic_of(world, self.controller),
         )
         self._counts = np.zeros(s.n_steps, dtype=np.int64)
         n, m = s.n_observers, s.n_targets

@@ -8,8 +8,8 @@ move, targets move, count_t). Same arguments as the kernels ``command_nb`` and
 
 from __future__ import annotations
 
-from ctograph import metric, observers, schedule, targets
-from ctograph._kernels.state import STEP
+from ctograph import metric, observers, schedule, targets, traffic
+from ctograph._kernels.state import STEP, TRIPS
 
 
 def command_np(new, destinations, t, rules, losses_key) -> None:
@@ -23,9 +23,18 @@ def command_np(new, destinations, t, rules, losses_key) -> None:
 def physics_np(state, graph, rules, branches_key) -> int:
     """Observers move, targets move, the target positions are refreshed; returns count_t."""
     observers.move_np(state.observers, state.destinations, rules.observer_speed)
-    targets.advance_np(graph, state.targets, rules.target_speed, rules.u_turns, branches_key)
+    tr = state.traffic
+    if tr.motion == TRIPS:
+        traffic.advance_trips_np(graph, state.targets, tr, rules.target_speed, branches_key)
+    else:
+        targets.advance_np(graph, state.targets, rules.target_speed, rules.u_turns, branches_key)
     state.target_xy[:] = targets.positions_np(graph, state.targets)
     state.clock[STEP] += 1
+    if tr.counts.shape[0] > 0:
+        traffic.observe_np(
+            graph, state.targets, state.observers, state.target_xy, rules.sensor_range,
+            int(state.clock[STEP]), tr,
+        )  # fmt: skip
     return metric.count_np(state.observers, state.target_xy, rules.sensor_range)
 
 

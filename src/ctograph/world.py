@@ -9,6 +9,7 @@ the same target trajectories.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -85,3 +86,13 @@ class World:
         )
         observers.setflags(write=False)
         return cls(scenario, int(seed), g, observers, target_state, s)
+
+    @cached_property
+    def routes(self) -> np.ndarray:
+        """The graph's shortest-path table ``hop[d, v]`` (V, V) int32, built once per world
+        (:func:`ctograph.traffic.route_table`; read-only)."""
+        from ctograph.traffic import route_table
+
+        hop = route_table(self.graph)
+        hop.setflags(write=False)
+        return hop

@@ -2,8 +2,9 @@
 
 A step t: (1) on an update step the planner writes a plan, which is clipped
 to the field and taken by the observers that receive it (:func:`command_nb`);
-(2) observers move; (3) targets move and their positions are written in the
-same pass; (4) count_t is taken (:func:`physics_nb`).
+(2) observers move; (3) targets move (random walk or trips, docs/traffic.md)
+and their positions are written in the same pass; the command counts the
+turns it saw, if it learns them; (4) count_t is taken (:func:`physics_nb`).
 
 :func:`run_steps_nb` runs any number of steps of a compiled planner from the
 state it is given, so a whole run and a run stepped a few steps at a time go
@@ -20,8 +21,9 @@ from ctograph._kernels.coverage import count_with_nb, counter_nb
 from ctograph._kernels.observers import clip_nb, move_nb
 from ctograph._kernels.planner import plan
 from ctograph._kernels.random import uniform_nb
-from ctograph._kernels.state import COMMANDS, STEP
+from ctograph._kernels.state import COMMANDS, STEP, TRIPS
 from ctograph._kernels.targets import advance_positions_nb
+from ctograph._kernels.traffic import advance_trips_nb, observe_nb
 
 
 @inline
@@ -52,10 +54,21 @@ def physics_nb(state, graph, rules, branches_key, counter):
     strategy gives the same count.
     """
     move_nb(state.observers, state.destinations, rules.observer_speed)
-    advance_positions_nb(
-        graph, state.targets, rules.target_speed, rules.u_turns, branches_key, state.target_xy
-    )
+    traffic = state.traffic
+    if traffic.motion == TRIPS:
+        advance_trips_nb(
+            graph, state.targets, traffic, rules.target_speed, branches_key, state.target_xy
+        )
+    else:
+        advance_positions_nb(
+            graph, state.targets, rules.target_speed, rules.u_turns, branches_key, state.target_xy
+        )
     state.clock[STEP] += 1
+    if traffic.counts.shape[0] > 0:  # the command learns the turns it sees
+        observe_nb(
+            graph, state.targets, state.observers, state.target_xy, rules.sensor_range,
+            state.clock[STEP], traffic,
+        )  # fmt: skip
     return count_with_nb(counter, state.observers, state.target_xy, rules.sensor_range)
 
 

@@ -73,6 +73,62 @@ class Keys(NamedTuple):
     controller: np.uint64  #: the controller's own draws
 
 
+#: Target motion models (:attr:`Traffic.motion`; docs/traffic.md).
+RANDOM_WALK = 0
+TRIPS = 1
+#: :attr:`Traffic.goal` of a target that draws a destination at the next vertex it reaches.
+NO_GOAL = -1
+
+
+class Traffic(NamedTuple):
+    """How targets move beyond the random walk, and what the command learns of it.
+
+    Arrays a model does not use have length 0 (``hop``: shape (0, 0)). ``hop``
+    and ``pair_ptr`` are fixed by the graph and shared; the others change
+    during a run. Docs: docs/traffic.md.
+    """
+
+    motion: int  #: RANDOM_WALK or TRIPS
+    #: (V, V) int32 for trips: ``hop[d, v]`` is the CSR slot of the edge leaving v on the
+    #: shortest path to d (the shortest of parallel edges), -1 for v == d
+    hop: np.ndarray
+    goal: np.ndarray  #: (M,) int64 for trips: each target's destination vertex, or NO_GOAL
+    #: (2E,) float64 for trips: share of the destinations d != v whose route from v starts
+    #: with each slot of row v (a fresh trip's first turn)
+    fresh: np.ndarray
+    #: (V + 1,) int64 when learning: turn counts of vertex v start at ``pair_ptr[v]``,
+    #: deg(v) x deg(v) of them, row = rank of the arriving neighbour, column = leaving slot
+    pair_ptr: np.ndarray
+    counts: np.ndarray  #: (sum deg^2,) float64 when learning: turns seen
+    seen_prev: np.ndarray  #: (M,) int64 when learning: edge u -> v each target was last seen on
+    seen_next: np.ndarray  #: (M,) int64
+    seen_step: np.ndarray  #: (M,) int64: the step after which it was seen there (-2: never)
+    prior: float  #: Dirichlet concentration per allowed turn (pseudo-count), > 0
+
+    @property
+    def learning(self) -> bool:
+        return self.counts.shape[0] > 0
+
+    def copy(self) -> "Traffic":
+        """A copy whose changing arrays are copied (``hop``, ``fresh``, ``pair_ptr`` shared)."""
+        return self._replace(
+            goal=self.goal.copy(),
+            counts=self.counts.copy(),
+            seen_prev=self.seen_prev.copy(),
+            seen_next=self.seen_next.copy(),
+            seen_step=self.seen_step.copy(),
+        )
+
+
+def no_traffic() -> Traffic:
+    """The Traffic of a random walk observed by nobody: every array empty."""
+    i64 = np.zeros(0, dtype=np.int64)
+    return Traffic(
+        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
+        i64, i64, 1.0,
+    )  # fmt: skip
+
+
 class State(NamedTuple):
     """Everything that changes during a run; a copy of it is a snapshot of the run."""
 
@@ -81,6 +137,7 @@ class State(NamedTuple):
     targets: TargetState  #: the targets' edge states
     target_xy: np.ndarray  #: (M, 2) float64, target positions (kept in step with ``targets``)
     clock: np.ndarray  #: (2,) int64: steps done t, and commands issued so far
+    traffic: Traffic = no_traffic()  #: the motion model's state and the command's turn counts
 
     def copy(self) -> "State":
         """A deep copy (every array copied)."""
@@ -90,6 +147,7 @@ class State(NamedTuple):
             self.targets.copy(),
             self.target_xy.copy(),
             self.clock.copy(),
+            self.traffic.copy(),
         )
 
 

@@ -64,6 +64,7 @@ _FLAGS = {
     "n_vertices": ("--vertices",),
     "n_steps": ("--steps",),
     "u_turns": ("--u-turns/--no-u-turns",),
+    "target_motion": ("--motion",),
 }
 _PAPER = {field: f"--{alias}" for alias, field in ALIASES.items()}
 
