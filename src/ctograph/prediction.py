@@ -49,25 +49,33 @@ import numpy as np
 from ctograph._kernels.prediction import (
     EXPANSIONS_PER_SLOT,
     FRONTIER_PER_PATH,
+    LEARNED,
     MIN_FRONTIER,
+    ORACLE,
+    UNIFORM,
+    UNKNOWN_GOAL,
     Limits,
     Predicted,
     predict_states_nb,
 )
-from ctograph._kernels.state import TargetState
+from ctograph._kernels.state import TRIPS, TargetState
 from ctograph.constraints import Interval, Options, check
 from ctograph.graph import RoadGraph
 
 __all__ = [
     "Limits",
+    "PREDICTORS",
     "Predicted",
     "Prediction",
     "default_expansions",
     "default_frontier",
     "default_limits",
+    "effective_kind_np",
     "predict",
     "predict_np",
     "predict_states_np",
+    "predict_turns_np",
+    "turn_weights_np",
 ]
 
 BACKENDS = ("numba", "numpy")
@@ -320,6 +328,7 @@ class _Path:
     remaining: float
     prob: float
     seq: int  # creation number: ties in probability go to the earlier path
+    goal: int = 0  # the trip's destination (ORACLE)
 
     def rank(self):
         return (-self.prob, self.seq)
@@ -333,8 +342,32 @@ def _choices(indptr, indices, prev, vertex, u_turns):
     return [slot for slot in slots if indices[slot] != prev]
 
 
-def _enumerate(indptr, indices, lengths, root, u_turns, max_paths, max_frontier, max_expansions):
+def turn_weights_np(kind, traffic, indptr, indices, u, v, goal, u_turns):
+    """Twin of ``_kernels.prediction.turn_weights_nb``: (q of row v's slots, children's goal)."""
+    row = np.arange(indptr[v], indptr[v + 1])
+    degree = row.size
+    back = indices[row] == u
+    if kind == LEARNED:
+        free = traffic.motion == TRIPS or u_turns or degree == 1
+        allowed = np.ones(degree, dtype=bool) if free else ~back
+        a = int(np.flatnonzero(back)[0])
+        c = traffic.counts[traffic.pair_ptr[v] + a * degree + np.arange(degree)] + traffic.prior
+        total = 0.0
+        for k in np.flatnonzero(allowed):  # in slot order, as the kernel adds
+            total += c[k]
+        return [c[k] / total if allowed[k] else 0.0 for k in range(degree)], goal
+    if goal >= 0 and goal != v:
+        slot = traffic.hop[goal, v]
+        return [1.0 if s == slot else 0.0 for s in row], goal
+    if goal == UNKNOWN_GOAL:
+        choices = degree if degree == 1 else degree - 1
+        return [0.0 if degree > 1 and back[k] else 1.0 / choices for k in range(degree)], goal
+    return [float(traffic.fresh[s]) for s in row], UNKNOWN_GOAL
+
+
+def _enumerate(indptr, indices, lengths, root, u_turns, limits, kind, traffic):
     """Best-first search from ``root``; returns (leaves, anything left out, exact)."""
+    max_paths, max_frontier, max_expansions = limits
     frontier = [(root.rank(), root)]  # a heap: best first
     seq = 1
     leaves = []
@@ -345,23 +378,45 @@ def _enumerate(indptr, indices, lengths, root, u_turns, max_paths, max_frontier,
         _, path = heapq.heappop(frontier)
         if expansions >= max_expansions:  # over budget: follow first choices to a leaf
             while path.offset + path.remaining >= path.length:
-                slots = _choices(indptr, indices, path.prev, path.next, u_turns)
-                prob = path.prob / len(slots)
-                if len(slots) > 1:
+                goal = path.goal
+                if kind == UNIFORM:
+                    slots = _choices(indptr, indices, path.prev, path.next, u_turns)
+                    prob = path.prob / len(slots)
+                    slot, choices = slots[0], len(slots)
+                else:  # the most likely turn, the first among equals
+                    q, goal = turn_weights_np(
+                        kind, traffic, indptr, indices, path.prev, path.next, goal, u_turns
+                    )
+                    top = int(np.argmax(q))
+                    slot, prob = indptr[path.next] + top, path.prob * q[top]
+                    choices = sum(1 for x in q if x > 0.0)
+                if choices > 1:
                     discarded = True
                     worst_discarded = max(worst_discarded, prob)
                 remaining = path.remaining - (path.length - path.offset)
-                slot = slots[0]
-                path = _Path(path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, -1)
+                path = _Path(
+                    path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, -1, goal
+                )
         if not path.offset + path.remaining >= path.length:
             leaves.append(path)  # it ends on this edge
             continue
         expansions += 1
         remaining = path.remaining - (path.length - path.offset)
-        slots = _choices(indptr, indices, path.prev, path.next, u_turns)
-        prob = path.prob / len(slots)
-        for slot in slots:
-            child = _Path(path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, seq)
+        if kind == UNIFORM:
+            slots = _choices(indptr, indices, path.prev, path.next, u_turns)
+            prob = path.prob / len(slots)
+            weighted = [(slot, prob) for slot in slots]
+            goal = path.goal
+        else:
+            q, goal = turn_weights_np(
+                kind, traffic, indptr, indices, path.prev, path.next, path.goal, u_turns
+            )
+            start = indptr[path.next]
+            weighted = [(start + k, path.prob * x) for k, x in enumerate(q) if x != 0.0]
+        for slot, prob in weighted:
+            child = _Path(
+                path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, seq, goal
+            )
             heapq.heappush(frontier, (child.rank(), child))
             seq += 1
             if len(frontier) > max_frontier:  # discard the last-ranked path
@@ -377,19 +432,39 @@ def _enumerate(indptr, indices, lengths, root, u_turns, max_paths, max_frontier,
     return leaves, left_out, exact
 
 
+#: Predictors of ``hchp`` and ``greedy-predictive`` (their ``predictor`` parameter), by name.
+PREDICTORS = {"uniform": UNIFORM, "learned": LEARNED, "oracle": ORACLE}
+
+
+def effective_kind_np(predictor: int, traffic) -> int:
+    """Twin of ``_kernels.prediction.effective_kind``."""
+    if traffic is None:
+        return UNIFORM
+    if predictor == ORACLE and traffic.motion != TRIPS:
+        return UNIFORM
+    if predictor == LEARNED and traffic.counts.shape[0] == 0:
+        return UNIFORM
+    return predictor
+
+
 def predict_states_np(graph, targets, distance, u_turns, limits, out):
     """Pure-Python twin of ``_kernels.prediction.predict_states_nb``: same arguments and output."""
+    predict_turns_np(graph, targets, distance, u_turns, limits, out, UNIFORM, None, 0)
+
+
+def predict_turns_np(graph, targets, distance, u_turns, limits, out, kind, traffic, j0):
+    """Pure-Python twin of ``_kernels.prediction.predict_turns_nb``: same arguments and output."""
     xy, indptr, indices, lengths = graph.xy, graph.indptr, graph.indices, graph.lengths
     max_paths = limits.max_paths
     for j in range(targets.prev.shape[0]):
+        goal = int(traffic.goal[j0 + j]) if kind == ORACLE else 0
         root = _Path(
             int(targets.prev[j]), int(targets.next[j]), targets.length[j], targets.offset[j],
-            distance, 1.0, 0,
+            distance, 1.0, 0, goal,
         )  # fmt: skip
         leaves, left_out, exact = _enumerate(
-            indptr, indices, lengths, root, u_turns, max_paths, limits.max_frontier,
-            limits.max_expansions,
-        )  # fmt: skip
+            indptr, indices, lengths, root, u_turns, limits, kind, traffic
+        )
         probs = [leaf.prob for leaf in leaves]
         mass = 0.0
         for p in probs:  # in order, as the kernel does
@@ -417,12 +492,18 @@ def predict_states_np(graph, targets, distance, u_turns, limits, out):
         out.exact[j] = exact
 
 
-def predict_np(graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count):
+def predict_np(
+    graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count, kind=UNIFORM,
+    traffic=None,
+):  # fmt: skip
     """Pure-Python twin of ``_kernels.prediction.predict_nb``: same arguments, same output.
 
-    Uses the default frontier capacity and expansion budget (:func:`default_limits`).
+    Uses the default frontier capacity and expansion budget (:func:`default_limits`);
+    ``kind`` and ``traffic`` as in ``predict_turns_nb`` (the padded rows of
+    ``predict_packed_turns_nb``'s blocks are these, packed).
     """
     n = targets.prev.shape[0]
     scratch = empty_predicted(n, max_paths)
     out = scratch._replace(xy=out_xy, prob=out_prob, count=out_count)
-    predict_states_np(graph, targets, distance, u_turns, default_limits(max_paths), out)
+    limits = default_limits(max_paths)
+    predict_turns_np(graph, targets, distance, u_turns, limits, out, kind, traffic, 0)

@@ -76,7 +76,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import inline, jit
-from ctograph._kernels.prediction import default_limits, empty_predicted, predict_states_nb
+from ctograph._kernels.prediction import (
+    default_limits,
+    effective_kind,
+    empty_predicted,
+    predict_turns_nb,
+)
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
 QUANT = 65536.0
@@ -145,6 +150,7 @@ class GreedyParams(NamedTuple):
     local_sweeps: int  #: one-observer local search sweeps, >= 0
     swap_sweeps: int  #: two-observer swap sweeps, >= 0
     idle: int  #: KEEP, STAY or SEEK
+    predictor: int = 0  #: how predicted targets turn: UNIFORM, LEARNED or ORACLE
 
 
 class Points(NamedTuple):
@@ -187,7 +193,7 @@ def head_nb(pts, n):
 
 
 @jit
-def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
+def collect_points_nb(params, targets, graph, rules, pts, ax, ay, traffic):
     """Predicted points of every target at every sample block, with integer weights.
 
     Parameters
@@ -209,6 +215,8 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
         j``: the centroid of its points weighted by the quantised
         probabilities (summed in rank order), or its most likely point if
         none has weight. Field units.
+    traffic : Traffic
+        The run's traffic record, for ``params.predictor`` (``_kernels.prediction``).
 
     Returns
     -------
@@ -231,9 +239,10 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     oprob = pred.prob
     ocount = pred.count
     n = 0
+    kind = effective_kind(params.predictor, traffic)
     for b in range(steps.shape[0]):
         distance = rules.target_speed * steps[b]
-        predict_states_nb(graph, targets, distance, rules.u_turns, limits, pred)
+        predict_turns_nb(graph, targets, distance, rules.u_turns, limits, pred, kind, traffic, 0)
         for j in range(m):
             sq = 0.0
             sx = 0.0
@@ -1042,7 +1051,7 @@ def plan_greedy_nb(params, work, call, key, state, graph, rules, out):
     )
     ax = np.empty(n_blocks * m)
     ay = np.empty(n_blocks * m)
-    n = collect_points_nb(params, tg, graph, rules, pts, ax, ay)
+    n = collect_points_nb(params, tg, graph, rules, pts, ax, ay, state.traffic)
     plan_points_nb(
         params, state.observers, state.destinations, head_nb(pts, n), ax, ay, m, rules, out
     )

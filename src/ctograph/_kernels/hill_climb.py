@@ -17,7 +17,7 @@ Random draws: coordinate d of observer k in candidate i is perturbed by
 from typing import NamedTuple
 
 from ctograph._kernels import inline, jit
-from ctograph._kernels.prediction import predict_packed_nb
+from ctograph._kernels.prediction import effective_kind, predict_packed_turns_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.score import select_nb, select_workspace
 
@@ -36,6 +36,7 @@ class HillClimbParams(NamedTuple):
     from_destinations: bool  #: perturb the current destinations, not the positions
     horizon: int  #: h, steps, >= 0 (already resolved if it was "the update period")
     max_paths: int  #: cap on predicted points per target, >= 1
+    predictor: int = 0  #: hchp's turns: UNIFORM, LEARNED or ORACLE (_kernels.prediction)
 
 
 def n_points(variant, n_targets, horizon, max_paths):
@@ -134,9 +135,11 @@ def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
         pts = work_f[end : end + 2 * reserved].reshape((reserved, 2))
         weights = work_f[end + 2 * reserved : end + 3 * reserved]
         if distance > 0.0:
-            rows = predict_packed_nb(
-                graph, tg, distance, rules.u_turns, max_paths, pts, weights, first, counts
-            )
+            kind = effective_kind(params.predictor, state.traffic)
+            rows = predict_packed_turns_nb(
+                graph, tg, distance, rules.u_turns, max_paths, pts, weights, first, counts, kind,
+                state.traffic,
+            )  # fmt: skip
             unit = False
         else:  # targets do not move: the prediction is where they are
             for j in range(n_tgt):

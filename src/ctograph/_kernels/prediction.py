@@ -62,7 +62,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import jit
-from ctograph._kernels.state import TargetState
+from ctograph._kernels.state import RANDOM_WALK, TRIPS, TargetState, Traffic
 
 #: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
 FRONTIER_PER_PATH = 8
@@ -96,6 +96,84 @@ class Predicted(NamedTuple):
     offset: np.ndarray  #: (M * max_paths,) float64, distance from u along u -> v, field units
     mass: np.ndarray  #: (M,) float64, kept probability before renormalisation
     exact: np.ndarray  #: (M,) bool, whether the kept points are certainly a most-likely set
+
+
+#: Predictors (docs/traffic.md): how a predicted path turns at a vertex.
+#: UNIFORM: every allowed turn alike (the random walk's true model: the paper's prediction);
+#: LEARNED: Dirichlet posterior of the turns seen per (vertex, arriving edge)
+#: (``Traffic.counts``, prior ``Traffic.prior`` per allowed turn);
+#: ORACLE: the true model: UNIFORM for a random walk; for trips, each target's route to its
+#: destination, then a fresh trip's first turn (``Traffic.fresh``), then uniform turns
+#: without turning back (the destination drawn there is not known).
+UNIFORM = 0
+LEARNED = 1
+ORACLE = 2
+#: Goal of a predicted path past a destination: a trip whose destination is not known.
+UNKNOWN_GOAL = -2
+
+
+@jit
+def no_traffic_nb():
+    """An empty Traffic record (a random walk, nothing learned), built in compiled code."""
+    i64 = np.zeros(0, dtype=np.int64)
+    return Traffic(
+        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
+        i64, i64, 1.0,
+    )  # fmt: skip
+
+
+@jit
+def effective_kind(predictor, traffic):
+    """The prediction kind a predictor makes of this traffic: ORACLE of a random walk (and
+    LEARNED with no counts, outside a simulation) is UNIFORM."""
+    if predictor == ORACLE and traffic.motion != TRIPS:
+        return UNIFORM
+    if predictor == LEARNED and traffic.counts.shape[0] == 0:
+        return UNIFORM
+    return predictor
+
+
+@jit
+def turn_weights_nb(kind, traffic, indptr, indices, u, v, goal, u_turns, q):
+    """Probabilities ``q[k]`` of leaving ``v`` (reached from ``u``) by its k-th CSR slot.
+
+    For ``kind`` LEARNED or ORACLE (UNIFORM is computed by the caller as
+    before, by division). ``goal`` is the path's trip destination (ORACLE).
+    Returns the goal of the children. Disallowed turns get 0.
+    """
+    start = indptr[v]
+    degree = indptr[v + 1] - start
+    if kind == LEARNED:
+        free = traffic.motion == TRIPS or u_turns or degree == 1
+        a = 0
+        while indices[start + a] != u:
+            a += 1
+        row = traffic.pair_ptr[v] + a * degree
+        prior = traffic.prior
+        total = 0.0
+        for k in range(degree):
+            if free or indices[start + k] != u:
+                total += traffic.counts[row + k] + prior
+        for k in range(degree):
+            if free or indices[start + k] != u:
+                q[k] = (traffic.counts[row + k] + prior) / total
+            else:
+                q[k] = 0.0
+        return goal
+    # ORACLE on trips
+    if goal >= 0 and goal != v:
+        slot = traffic.hop[goal, v]
+        for k in range(degree):
+            q[k] = 1.0 if start + k == slot else 0.0
+        return goal
+    if goal == UNKNOWN_GOAL:
+        choices = degree if degree == 1 else degree - 1
+        for k in range(degree):
+            q[k] = 0.0 if degree > 1 and indices[start + k] == u else 1.0 / choices
+        return goal
+    for k in range(degree):  # a fresh trip starts here
+        q[k] = traffic.fresh[start + k]
+    return UNKNOWN_GOAL
 
 
 @jit
@@ -251,6 +329,12 @@ def _sort_points(base, count, out):
 
 @jit
 def predict_states_nb(graph, targets, distance, u_turns, limits, out):
+    """Predicted points under uniform turns: :func:`predict_turns_nb` with ``UNIFORM``."""
+    predict_turns_nb(graph, targets, distance, u_turns, limits, out, UNIFORM, no_traffic_nb(), 0)
+
+
+@jit
+def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traffic, j0):
     """Predicted points, their edge states and diagnostics, for M targets.
 
     Target j's results occupy rows ``j * max_paths`` to ``j * max_paths +
@@ -277,6 +361,15 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
     out : Predicted
         Written: arrays of ``M * max_paths`` rows per point and M per target
         (see :class:`Predicted` for shapes and units).
+    kind : int
+        UNIFORM, LEARNED or ORACLE (see :func:`effective_kind`): how paths turn.
+        UNIFORM is the paper's prediction, bit for bit; the others weigh each
+        turn by :func:`turn_weights_nb`, skip turns of probability 0, and
+        follow the most likely turn (the first among equals) once over budget.
+    traffic : Traffic
+        The run's traffic record (read for LEARNED and ORACLE).
+    j0 : int
+        Index of ``targets``' first target in ``traffic.goal`` (a block of targets).
     """
     xy = graph.xy
     indptr = graph.indptr
@@ -315,6 +408,13 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
     n_rem = np.empty(max_frontier, dtype=np.float64)
     n_prob = np.empty(max_frontier, dtype=np.float64)
     n_seq = np.empty(max_frontier, dtype=np.int64)
+    n_goal = np.empty(max_frontier, dtype=np.int64)
+    q = np.empty(0)
+    if kind != UNIFORM:
+        widest = 1
+        for vertex in range(indptr.shape[0] - 1):
+            widest = max(widest, indptr[vertex + 1] - indptr[vertex])
+        q = np.empty(widest)
     for j in range(n_targets):
         # the root: the target itself, with everything still to travel
         base = j * max_paths
@@ -325,6 +425,7 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
         n_rem[0] = distance
         n_prob[0] = 1.0
         n_seq[0] = 0
+        n_goal[0] = traffic.goal[j0 + j] if kind == ORACLE else 0
         best[0] = 0
         at_best[0] = 0
         size = 1
@@ -350,11 +451,26 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
             off = n_off[node]
             remaining = n_rem[node]
             p = n_prob[node]
+            goal = n_goal[node]
             if expansions >= max_expansions:  # over budget: follow first choices to a leaf
                 while off + remaining >= edge_length:
                     remaining -= edge_length - off
-                    slot, choices = _first_choice(indptr, indices, u, v, u_turns)
-                    p = p / choices
+                    if kind == UNIFORM:
+                        slot, choices = _first_choice(indptr, indices, u, v, u_turns)
+                        p = p / choices
+                    else:  # the most likely turn, the first among equals
+                        goal = turn_weights_nb(kind, traffic, indptr, indices, u, v, goal,
+                                               u_turns, q)  # fmt: skip
+                        start = indptr[v]
+                        top = 0
+                        choices = 0
+                        for k in range(indptr[v + 1] - start):
+                            if q[k] > 0.0:
+                                choices += 1
+                            if q[k] > q[top]:
+                                top = k
+                        slot = start + top
+                        p = p * q[top]
                     if choices > 1:
                         discarded = True
                         worst_discarded = max(worst_discarded, p)
@@ -375,10 +491,19 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
             degree = indptr[v + 1] - start
             any_turn = u_turns or degree == 1
             pc = p / (degree if any_turn else degree - 1)
+            child_goal = goal
+            if kind != UNIFORM:
+                child_goal = turn_weights_nb(kind, traffic, indptr, indices, u, v, goal,
+                                             u_turns, q)  # fmt: skip
             for slot in range(start, start + degree):
                 w = indices[slot]
-                if not any_turn and w == u:
-                    continue
+                if kind == UNIFORM:
+                    if not any_turn and w == u:
+                        continue
+                else:
+                    if q[slot - start] == 0.0:
+                        continue
+                    pc = p * q[slot - start]
                 if size == max_frontier:  # full: discard the newcomer or the last-ranked path
                     if not dual:
                         _heapify(best, worst, at_worst, size, n_prob, n_seq)
@@ -408,6 +533,7 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
                 n_rem[child] = remaining
                 n_prob[child] = pc
                 n_seq[child] = seq
+                n_goal[child] = child_goal
                 seq += 1
                 best[size] = child
                 _sift_up(best, at_best, size, n_prob, n_seq, True)
@@ -488,6 +614,18 @@ PACK_BLOCK = 256
 def predict_packed_nb(
     graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_first, out_count
 ):
+    """:func:`predict_packed_turns_nb` under uniform turns (the paper's prediction)."""
+    return predict_packed_turns_nb(
+        graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_first, out_count,
+        UNIFORM, no_traffic_nb(),
+    )  # fmt: skip
+
+
+@jit
+def predict_packed_turns_nb(
+    graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_first, out_count, kind,
+    traffic,
+):  # fmt: skip
     """:func:`predict_nb` with the targets' points stored one after another, no padding.
 
     The targets are predicted ``PACK_BLOCK`` at a time into padded scratch of
@@ -512,6 +650,8 @@ def predict_packed_nb(
         First row of each target's points; written.
     out_count : ndarray of shape (M,), int64
         Number of points of each target, in [1, max_paths]; written.
+    kind, traffic
+        The predictor, as in :func:`predict_turns_nb`.
 
     Returns
     -------
@@ -532,7 +672,7 @@ def predict_packed_nb(
             targets.length[lo:hi],
             targets.decisions[lo:hi],
         )
-        predict_states_nb(graph, part, distance, u_turns, limits, b)
+        predict_turns_nb(graph, part, distance, u_turns, limits, b, kind, traffic, lo)
         b_xy = b.xy
         b_prob = b.prob
         b_count = b.count

@@ -29,7 +29,13 @@ from ctograph._kernels import greedy as K
 from ctograph.constraints import Boolean, ConfigError, Interval, Options
 from ctograph.controllers.base import Param, register
 from ctograph.controllers.compiled import CompiledController
-from ctograph.prediction import default_limits, empty_predicted, predict_states_np
+from ctograph.prediction import (
+    PREDICTORS,
+    default_limits,
+    effective_kind_np,
+    empty_predicted,
+    predict_turns_np,
+)
 
 __all__ = ["GreedyPredictive", "plan_greedy_np", "plan_points_np", "schedule"]
 
@@ -144,6 +150,10 @@ class GreedyPredictive(CompiledController):
     idle : {"seek", "stay", "keep"}, default "seek"
         What an observer does that no move helps: head to the most uncovered
         predicted mass, stay, or keep its destination.
+    predictor : {"uniform", "learned", "oracle"}, default "uniform"
+        How predicted targets turn (docs/traffic.md): uniformly (the paper's
+        prediction), by the turns the observers have seen (Dirichlet prior),
+        or by the true motion model.
     """
 
     name = "greedy-predictive"
@@ -200,6 +210,12 @@ class GreedyPredictive(CompiledController):
             Options(tuple(_IDLE)),
             "observer no move helps: 'seek' uncovered mass, 'stay', or 'keep' its destination",
         ),
+        # the prediction (docs/traffic.md)
+        "predictor": Param(
+            "uniform",
+            Options(tuple(PREDICTORS)),
+            "how predicted targets turn: 'uniform', 'learned' from the turns seen, 'oracle'",
+        ),
     }
 
     def horizon(self, scenario) -> int:
@@ -249,6 +265,7 @@ class GreedyPredictive(CompiledController):
             local_sweeps=int(p["local_sweeps"]),
             swap_sweeps=int(p["swap_sweeps"]),
             idle=_IDLE[p["idle"]],
+            predictor=PREDICTORS[p["predictor"]],
         )
 
 
@@ -259,7 +276,7 @@ class GreedyPredictive(CompiledController):
 # greedy_nb, local_search_nb and seek_nb, on dense (move x point) matrices.
 
 
-def collect_points_np(params, targets, graph, rules, pts, ax, ay):
+def collect_points_np(params, targets, graph, rules, pts, ax, ay, traffic):
     """Twin of ``_kernels.greedy.collect_points_nb``: same arguments, same output."""
     m = targets.prev.shape[0]
     max_paths = params.max_paths
@@ -267,9 +284,11 @@ def collect_points_np(params, targets, graph, rules, pts, ax, ay):
     rank = np.tile(np.arange(max_paths), m)
     target = np.repeat(np.arange(m), max_paths)
     n = 0
+    kind = effective_kind_np(params.predictor, traffic)
     for b, step in enumerate(params.steps):
         pred = empty_predicted(m, max_paths)
-        predict_states_np(graph, targets, rules.target_speed * step, rules.u_turns, limits, pred)
+        distance = rules.target_speed * step
+        predict_turns_np(graph, targets, distance, rules.u_turns, limits, pred, kind, traffic, 0)
         keep = rank < np.repeat(pred.count, max_paths)
         q = np.floor(np.where(keep, pred.prob, 0.0) * K.QUANT + 0.5).astype(np.int64)
         keep &= q > 0
@@ -585,7 +604,7 @@ def plan_greedy_np(params, work, call, key, state, graph, rules, out) -> None:
         np.empty(cap), np.empty(cap), *(np.empty(cap, np.int64) for _ in range(4))
     )  # fmt: skip
     ax, ay = np.empty(n_blocks * m), np.empty(n_blocks * m)
-    n = collect_points_np(params, tg, graph, rules, pts, ax, ay)
+    n = collect_points_np(params, tg, graph, rules, pts, ax, ay, state.traffic)
     plan_points_np(
         params, state.observers, state.destinations, head_np(pts, n), ax, ay, m, rules, out
     )

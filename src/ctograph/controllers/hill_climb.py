@@ -45,6 +45,7 @@ from ctograph._kernels.score import select_np, strided_first
 from ctograph.constraints import Interval, Options
 from ctograph.controllers.base import Param, register
 from ctograph.controllers.compiled import CompiledController
+from ctograph.prediction import PREDICTORS
 
 __all__ = ["HillClimb", "HillClimbHeuristic", "HillClimbPrediction", "plan_hill_climb_np"]
 
@@ -117,6 +118,7 @@ class HillClimb(CompiledController):
             p["origin"] == "destinations",
             int(self.horizon(scenario)),
             int(p.get("max_paths", 1)),
+            PREDICTORS[p.get("predictor", "uniform")],
         )
 
     def workspace(self, scenario) -> tuple[int, int]:
@@ -149,6 +151,10 @@ class HillClimbPrediction(HillClimb):
         h, steps ahead, >= 0; -1 means the update period round(1 / UR).
     max_paths : int, default 64
         Cap on predicted points per target (the most likely kept, renormalised).
+    predictor : {"uniform", "learned", "oracle"}, default "uniform"
+        How predicted targets turn (docs/traffic.md): uniformly (the paper's
+        prediction), by the turns the observers have seen (Dirichlet prior),
+        or by the true motion model.
     """
 
     name = "hchp"
@@ -165,6 +171,11 @@ class HillClimbPrediction(HillClimb):
             64,
             Interval(int, 1, 4096, why="scratch grows as M x max_paths"),
             "cap on predicted points per target, >= 1",
+        ),
+        "predictor": Param(
+            "uniform",
+            Options(tuple(PREDICTORS)),
+            "how predicted targets turn: 'uniform', 'learned' from the turns seen, 'oracle'",
         ),
     }
 
@@ -188,7 +199,7 @@ def perturb_np(base, n_candidates, delta, single, key, call, width, height) -> n
 
 def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
     """NumPy twin of ``_kernels.hill_climb.plan_hill_climb_nb``; writes (N, 2) into ``out``."""
-    from ctograph.prediction import predict_np
+    from ctograph.prediction import effective_kind_np, predict_np
 
     observers, destinations, targets = state.observers, state.destinations, state.target_xy
     tg = state.targets
@@ -205,7 +216,11 @@ def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
         points = np.empty((m * max_paths, 2))
         weights = np.empty(m * max_paths)
         counts = np.empty(m, dtype=np.int64)
-        predict_np(graph, tg, distance, rules.u_turns, max_paths, points, weights, counts)
+        kind = effective_kind_np(params.predictor, state.traffic)
+        predict_np(
+            graph, tg, distance, rules.u_turns, max_paths, points, weights, counts, kind,
+            state.traffic,
+        )  # fmt: skip
         first = strided_first(m, max_paths)
     else:
         points, weights, counts = targets, np.ones(m), np.ones(m, dtype=np.int64)

@@ -90,7 +90,10 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     machine; any change of a field, of a map file's content, a controller
     parameter or the seed gives another key.
     """
-    d = {**scenario.identity(), "algorithm": controller.name, "params": dict(controller.params)}
+    params = dict(controller.params)
+    if params.get("predictor") == "uniform":  # added after 0.2: stored keys stay what they were
+        del params["predictor"]
+    d = {**scenario.identity(), "algorithm": controller.name, "params": params}
     text = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return _digest(f"{text}#seed={int(seed)}")
 
