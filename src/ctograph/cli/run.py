@@ -38,6 +38,14 @@ RUN_OPTIONS = (
         ("--param", "-p"),
         "Controller parameter name=value (repeatable).",
     ),
+    Opt(
+        "predictor",
+        str | None,
+        None,
+        ("--predictor",),
+        "hchp and greedy-predictive: how predicted targets turn: uniform, learned or oracle "
+        "(docs/traffic.md); the same as -p predictor=...",
+    ),
     CONFIG_OPTION,
     Opt("save", Path | None, None, ("--save",), "Write the run's trajectories to this .npz file."),
     Opt("snapshot", Path | None, None, ("--snapshot",), "Write a Figure-1 style PNG to this file."),
@@ -65,7 +73,10 @@ def run(o) -> None:
     from ctograph.runconfig import build_run, parse_params
     from ctograph.simulation import Simulation
 
-    scenario, spec = build_run(o.config, scenario_overrides(o), o.algorithm, parse_params(o.param))
+    params = parse_params(o.param)
+    if o.predictor is not None:
+        params["predictor"] = o.predictor
+    scenario, spec = build_run(o.config, scenario_overrides(o), o.algorithm, params)
     if o.seed < 0:
         raise ConfigError(f"seed={o.seed}: must be an integer >= 0")
     last = scenario.n_steps - 1
