@@ -348,7 +348,7 @@ def turn_weights_np(kind, traffic, indptr, indices, u, v, goal, u_turns):
     degree = row.size
     back = indices[row] == u
     if kind == LEARNED:
-        free = traffic.motion == TRIPS or u_turns or degree == 1
+        free = u_turns or degree == 1
         allowed = np.ones(degree, dtype=bool) if free else ~back
         a = int(np.flatnonzero(back)[0])
         c = traffic.counts[traffic.pair_ptr[v] + a * degree + np.arange(degree)] + traffic.prior

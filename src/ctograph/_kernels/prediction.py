@@ -101,7 +101,7 @@ class Predicted(NamedTuple):
 #: Predictors (docs/traffic.md): how a predicted path turns at a vertex.
 #: UNIFORM: every allowed turn alike (the random walk's true model: the paper's prediction);
 #: LEARNED: Dirichlet posterior of the turns seen per (vertex, arriving edge)
-#: (``Traffic.counts``, prior ``Traffic.prior`` per allowed turn);
+#: (``Traffic.counts``, prior ``Traffic.prior`` per turn the ``u_turns`` rule allows);
 #: ORACLE: the true model: UNIFORM for a random walk; for trips, each target's route to its
 #: destination, then a fresh trip's first turn (``Traffic.fresh``), then uniform turns
 #: without turning back (the destination drawn there is not known).
@@ -144,7 +144,7 @@ def turn_weights_nb(kind, traffic, indptr, indices, u, v, goal, u_turns, q):
     start = indptr[v]
     degree = indptr[v + 1] - start
     if kind == LEARNED:
-        free = traffic.motion == TRIPS or u_turns or degree == 1
+        free = u_turns or degree == 1  # the road rule is known; only the weights are learned
         a = 0
         while indices[start + a] != u:
             a += 1

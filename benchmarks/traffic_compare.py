@@ -1,0 +1,222 @@
+"""Real traffic and learned prediction: rho and prediction quality (docs/traffic.md).
+
+For each world (the model's 40-vertex Delaunay scenario, and docs/helsinki.toml)
+and each target motion (``random-walk``, ``trips``):
+
+- rho of ``kmeans``, and of ``hchp`` and ``greedy-predictive`` with each
+  predictor (``uniform``, ``learned``, ``oracle``), on the same seeds (paired:
+  the same world and target trajectories for every controller); mean with its
+  95 % interval (Student t, ``scipy.stats.t``), and the paired differences
+  learned - uniform and oracle - uniform with theirs;
+- the prediction itself: along a ``greedy-predictive`` run with the
+  ``learned`` predictor (so that the turn counts are what those observers saw),
+  every ``--every`` steps from the second quarter of the run on, every target is
+  predicted h steps ahead by each predictor (64 points kept) and the run
+  continues h steps to its true position. Reported per predictor: hit rate (the
+  most likely point is the true one), coverage (the true point is among those
+  kept) and log-loss (-ln of the probability given to the true point, floored
+  at 1e-6).
+
+Usage::
+
+    python benchmarks/traffic_compare.py [--seeds 20] [--every 50]
+
+Writes ``benchmarks/results/traffic.json`` and ``docs/traffic-results.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import _common
+
+_common.setup_env()
+
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+from ctograph import ControllerSpec, Scenario, Simulation, simulate  # noqa: E402
+from ctograph._kernels.prediction import (  # noqa: E402
+    LEARNED,
+    ORACLE,
+    UNIFORM,
+    default_limits,
+    effective_kind,
+    empty_predicted,
+    predict_turns_nb,
+)
+from ctograph.runconfig import build_run  # noqa: E402
+from ctograph.world import World  # noqa: E402
+
+PREDICTORS = ("uniform", "learned", "oracle")
+KINDS = {"uniform": UNIFORM, "learned": LEARNED, "oracle": ORACLE}
+HORIZONS = (4, 10, 30)
+MAX_PATHS = 64
+FLOOR = 1e-6
+
+
+def worlds() -> dict[str, Scenario]:
+    helsinki, _ = build_run(_common.DOCS / "helsinki.toml", {}, None, {})
+    return {"delaunay": Scenario(), "helsinki": helsinki}
+
+
+def controllers() -> list[tuple[str, ControllerSpec]]:
+    out = [("kmeans", ControllerSpec("kmeans"))]
+    for name in ("hchp", "greedy-predictive"):
+        out += [(f"{name}/{p}", ControllerSpec(name, {"predictor": p})) for p in PREDICTORS]
+    return out
+
+
+def interval(x) -> tuple[float, float]:
+    """Mean and half-width of the 95 % Student-t interval of the mean."""
+    x = np.asarray(x, dtype=float)
+    half = stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size)
+    return float(x.mean()), float(half)
+
+
+def rho_table(scenario: Scenario, seeds: range) -> dict[str, list[float]]:
+    rho = {label: [] for label, _ in controllers()}
+    for seed in seeds:
+        world = World.build(scenario, seed)
+        for label, spec in controllers():
+            rho[label].append(simulate(scenario, spec, seed, world=world).rho)
+    return rho
+
+
+def _truth_probability(pred, j, truth, max_paths):
+    """Probability the prediction gives target j's true edge state, and whether it is the top."""
+    prev, nxt, offset, length = truth
+    base = j * max_paths
+    p = 0.0
+    top = False
+    for r in range(int(pred.count[j])):
+        k = base + r
+        if (
+            pred.prev[k] == prev
+            and pred.next[k] == nxt
+            and abs(pred.offset[k] - offset) <= 1e-9 * max(1.0, length)
+        ):
+            p += pred.prob[k]
+            top = top or r == 0
+    return p, top
+
+
+def prediction_quality(scenario: Scenario, seeds: range, every: int) -> dict:
+    spec = ControllerSpec("greedy-predictive", {"predictor": "learned"})
+    limits = default_limits(MAX_PATHS)
+    out = {h: {p: {"hit": [], "covered": [], "loss": []} for p in PREDICTORS} for h in HORIZONS}
+    t_end = scenario.n_steps
+    for seed in seeds:
+        sim = Simulation(scenario, spec, seed)
+        graph = sim.world.graph.csr
+        sim.step(t_end // 4)
+        while sim.t + every <= t_end:
+            snap = sim.snapshot()
+            state = snap.state
+            traffic = state.traffic
+            m = state.targets.n_targets
+            preds = {}
+            for h in HORIZONS:
+                if sim.t + h > t_end:
+                    continue
+                for name in PREDICTORS:
+                    kind = effective_kind(KINDS[name], traffic)
+                    pred = empty_predicted(m, MAX_PATHS)
+                    distance = scenario.target_speed * h
+                    predict_turns_nb(
+                        graph, state.targets, distance, scenario.u_turns, limits, pred, kind,
+                        traffic, 0,
+                    )  # fmt: skip
+                    preds[h, name] = pred
+            done = 0
+            for h in sorted({h for h, _ in preds}):
+                sim.step(h - done)
+                done = h
+                v = sim.state
+                for j in range(m):
+                    truth = (v.target_prev[j], v.target_next[j], v.target_offset[j],
+                             v.target_length[j])  # fmt: skip
+                    for name in PREDICTORS:
+                        p, top = _truth_probability(preds[h, name], j, truth, MAX_PATHS)
+                        cell = out[h][name]
+                        cell["hit"].append(top)
+                        cell["covered"].append(p > 0.0)
+                        cell["loss"].append(-np.log(max(p, FLOOR)))
+            sim.step(every - done)
+    summary = {}
+    for h, by in out.items():
+        summary[h] = {}
+        for name, cell in by.items():
+            if not cell["hit"]:
+                continue
+            summary[h][name] = {
+                "n": len(cell["hit"]),
+                "hit": float(np.mean(cell["hit"])),
+                "covered": float(np.mean(cell["covered"])),
+                "log_loss": float(np.mean(cell["loss"])),
+            }
+    return summary
+
+
+def markdown(results: dict, seeds: int, load: list[float]) -> str:
+    lines = [
+        "<!-- written by benchmarks/traffic_compare.py; do not edit by hand -->",
+        "",
+        f"{seeds} paired seeds (0..{seeds - 1}) per cell; 95 % intervals of the mean by "
+        "Student t; load average before the run "
+        f"{load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.",
+        "",
+    ]
+    for world, by_motion in results.items():
+        for motion, res in by_motion.items():
+            lines += [f"### {world}, {motion}", "", "| controller | rho | vs uniform |",
+                      "|---|---|---|"]  # fmt: skip
+            rho = res["rho"]
+            for label in rho:
+                mean, half = interval(rho[label])
+                diff = ""
+                family, _, predictor = label.partition("/")
+                if predictor and predictor != "uniform":
+                    d = np.subtract(rho[label], rho[f"{family}/uniform"])
+                    dm, dh = interval(d)
+                    diff = f"{dm:+.4f} ± {dh:.4f}"
+                lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {diff} |")
+            lines += ["", "| h (steps) | predictor | hit rate | coverage | log-loss | n |",
+                      "|---|---|---|---|---|---|"]  # fmt: skip
+            for h, by in res["prediction"].items():
+                for name, q in by.items():
+                    lines.append(
+                        f"| {h} | {name} | {q['hit']:.3f} | {q['covered']:.3f} | "
+                        f"{q['log_loss']:.3f} | {q['n']:,} |"
+                    )
+            lines.append("")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--every", type=int, default=50, help="steps between prediction checks")
+    ap.add_argument("--quality-seeds", type=int, default=5, help="seeds of the quality runs")
+    ap.add_argument("--out", type=Path, default=_common.DOCS / "traffic-results.md")
+    args = ap.parse_args()
+    started, load = time.time(), _common.load()
+    results = {}
+    for world, base in worlds().items():
+        results[world] = {}
+        for motion in ("random-walk", "trips"):
+            s = base.replace(target_motion=motion)
+            t0 = time.time()
+            rho = rho_table(s, range(args.seeds))
+            quality = prediction_quality(s, range(args.quality_seeds), args.every)
+            results[world][motion] = {"rho": rho, "prediction": quality}
+            print(f"{world} {motion}: {time.time() - t0:.1f} s", flush=True)
+    args.out.write_text(markdown(results, args.seeds, load) + "\n")
+    print(f"wrote {_common.portable(str(args.out))}")
+    _common.write("traffic", {"results": results, "seeds": args.seeds}, started, load)
+
+
+if __name__ == "__main__":
+    main()
