@@ -8,7 +8,7 @@ import pytest
 import ctograph
 from ctograph import targets
 from ctograph._kernels import greedy as kernels
-from ctograph._kernels.state import State, new_work
+from ctograph._kernels.state import State, new_work, no_traffic
 from ctograph.config import ConfigError, Scenario
 from ctograph.controllers import StateView, available, greedy, make
 from ctograph.controllers.compiled import rules_of
@@ -202,7 +202,9 @@ def _points_of_a_world(seed, **params):
         pts = kernels.Points(np.full(cap, 7.0), np.full(cap, 7.0),
                              *(np.full(cap, 7, np.int64) for _ in range(4)))  # fmt: skip
         ax, ay = np.full(p.steps.shape[0] * m, 7.0), np.full(p.steps.shape[0] * m, 7.0)
-        n = collect(p, world.targets, world.graph.csr, rules_of(scenario), pts, ax, ay)
+        n = collect(
+            p, world.targets, world.graph.csr, rules_of(scenario), pts, ax, ay, no_traffic()
+        )
         outs.append((n, pts, ax, ay))
     return scenario, p, outs
 
