@@ -258,6 +258,7 @@ def test_parameters_are_set_through_the_scenario():
         "origin": "positions",
         "horizon": 3,
         "max_paths": 64,
+        "predictor": "uniform",
     }
     assert ctograph.simulate(Scenario(n_steps=20), s, seed=0).n_plans == 5
 

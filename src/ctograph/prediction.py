@@ -73,6 +73,7 @@ __all__ = [
     "effective_kind_np",
     "predict",
     "predict_np",
+    "predict_points_np",
     "predict_states_np",
     "predict_turns_np",
     "turn_weights_np",
@@ -492,16 +493,22 @@ def predict_turns_np(graph, targets, distance, u_turns, limits, out, kind, traff
         out.exact[j] = exact
 
 
-def predict_np(
-    graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count, kind=UNIFORM,
-    traffic=None,
-):  # fmt: skip
+def predict_np(graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count):
     """Pure-Python twin of ``_kernels.prediction.predict_nb``: same arguments, same output.
 
-    Uses the default frontier capacity and expansion budget (:func:`default_limits`);
-    ``kind`` and ``traffic`` as in ``predict_turns_nb`` (the padded rows of
-    ``predict_packed_turns_nb``'s blocks are these, packed).
+    Uses the default frontier capacity and expansion budget (:func:`default_limits`).
     """
+    predict_points_np(
+        graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count, UNIFORM, None
+    )
+
+
+def predict_points_np(
+    graph, targets, distance, u_turns, max_paths, out_xy, out_prob, out_count, kind, traffic
+):  # fmt: skip
+    """:func:`predict_np` with a predictor: ``kind`` and ``traffic`` as in
+    ``_kernels.prediction.predict_turns_nb`` (the padded rows of which
+    ``predict_packed_turns_nb``'s blocks are the packed copy)."""
     n = targets.prev.shape[0]
     scratch = empty_predicted(n, max_paths)
     out = scratch._replace(xy=out_xy, prob=out_prob, count=out_count)

@@ -199,7 +199,7 @@ def perturb_np(base, n_candidates, delta, single, key, call, width, height) -> n
 
 def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
     """NumPy twin of ``_kernels.hill_climb.plan_hill_climb_nb``; writes (N, 2) into ``out``."""
-    from ctograph.prediction import effective_kind_np, predict_np
+    from ctograph.prediction import effective_kind_np, predict_points_np
 
     observers, destinations, targets = state.observers, state.destinations, state.target_xy
     tg = state.targets
@@ -217,7 +217,7 @@ def plan_hill_climb_np(params, call, key, state, graph, rules, out) -> None:
         weights = np.empty(m * max_paths)
         counts = np.empty(m, dtype=np.int64)
         kind = effective_kind_np(params.predictor, state.traffic)
-        predict_np(
+        predict_points_np(
             graph, tg, distance, rules.u_turns, max_paths, points, weights, counts, kind,
             state.traffic,
         )  # fmt: skip
