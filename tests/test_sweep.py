@@ -192,6 +192,7 @@ def test_run_key_changes_with_every_field_and_the_seed():
         "update": "lossy", "n_steps": 51, "u_turns": False, "fit_field": True,
         "seconds_per_step": 2.0, "observer_speed_mps": 2.0, "target_speed_mps": 0.7,
         "duration_s": 40.0, "update_period_s": 2.0, "altitude": 120.0, "fov_deg": 50.0,
+        "target_motion": "trips",
     }  # fmt: skip
     # the graph and its digest: tests/test_roads.py (a map's key follows its content)
     fields = set(Scenario.field_names()) - {"graph", "graph_digest"}
