@@ -353,3 +353,10 @@ def test_helsinki_trips_run_on_the_map():
     tr = sim._state.traffic
     assert tr.motion == TRIPS and tr.hop.shape == (1381, 1381)
     assert (tr.goal >= 0).any()
+
+
+def test_batched_worlds_refuse_trips_in_one_line():
+    from ctograph.envs.worlds import WorldBatch
+
+    with pytest.raises(ConfigError, match="target_motion='trips': the batched worlds"):
+        WorldBatch(Scenario(target_motion="trips"), 2)

@@ -22,6 +22,7 @@ from ctograph._kernels import JIT_OPTIONS
 from ctograph._kernels.coverage import counter_nb
 from ctograph._kernels.loop import command_nb, physics_nb
 from ctograph._kernels.state import COMMANDS, STEP, Graph, State, TargetState
+from ctograph._kernels.traffic import no_traffic_nb
 
 #: Columns of :attr:`Worlds.keys`.
 BRANCHES = 0
@@ -60,11 +61,12 @@ class Graphs(NamedTuple):
 
 
 @njit(inline="always", **JIT_OPTIONS)
-def state_of_nb(worlds, b):
-    """The :class:`~.state.State` record of world ``b``: views of row b, no copy."""
+def state_of_nb(worlds, b, traffic):
+    """The :class:`~.state.State` record of world ``b``: views of row b, no copy
+    (``traffic``: the worlds' targets random-walk, shared empty record)."""
     w = worlds
     targets = TargetState(w.prev[b], w.next[b], w.offset[b], w.length[b], w.decisions[b])
-    return State(w.observers[b], w.destinations[b], targets, w.target_xy[b], w.clock[b])
+    return State(w.observers[b], w.destinations[b], targets, w.target_xy[b], w.clock[b], traffic)
 
 
 @njit(inline="always", **JIT_OPTIONS)
@@ -113,10 +115,11 @@ def _step_worlds(worlds, graphs, rules, commands, active, steps, n_steps, reward
         lo = chunk * n_worlds // n_chunks
         hi = (chunk + 1) * n_worlds // n_chunks
         counter = counter_nb(n_obs, n_targets, rules.width, rules.height, rules.sensor_range)
+        traffic = no_traffic_nb()
         for b in range(lo, hi):
             if not active[b]:
                 continue
-            state = state_of_nb(worlds, b)
+            state = state_of_nb(worlds, b, traffic)
             graph = graph_of_nb(graphs, b)
             clock = state.clock
             new = commands[b]

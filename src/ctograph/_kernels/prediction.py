@@ -62,7 +62,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import jit
-from ctograph._kernels.state import RANDOM_WALK, TRIPS, TargetState, Traffic
+from ctograph._kernels.state import TRIPS, TargetState
+from ctograph._kernels.traffic import no_traffic_nb
 
 #: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
 FRONTIER_PER_PATH = 8
@@ -110,16 +111,6 @@ LEARNED = 1
 ORACLE = 2
 #: Goal of a predicted path past a destination: a trip whose destination is not known.
 UNKNOWN_GOAL = -2
-
-
-@jit
-def no_traffic_nb():
-    """An empty Traffic record (a random walk, nothing learned), built in compiled code."""
-    i64 = np.zeros(0, dtype=np.int64)
-    return Traffic(
-        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
-        i64, i64, 1.0,
-    )  # fmt: skip
 
 
 @jit

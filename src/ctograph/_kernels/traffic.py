@@ -19,10 +19,21 @@ import numpy as np
 
 from ctograph._kernels import jit
 from ctograph._kernels.random import uniform_nb
-from ctograph._kernels.state import NO_GOAL
+from ctograph._kernels.state import NO_GOAL, RANDOM_WALK, Traffic
 
 #: ``Traffic.seen_step`` of a target not seen yet.
 NEVER = -2
+
+
+@jit
+def no_traffic_nb():
+    """An empty Traffic record (a random walk, nothing learned), built in compiled code
+    (twin: ``_kernels.state.no_traffic``)."""
+    i64 = np.zeros(0, dtype=np.int64)
+    return Traffic(
+        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
+        i64, i64, 1.0,
+    )  # fmt: skip
 
 
 @jit

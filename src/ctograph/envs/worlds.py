@@ -17,6 +17,7 @@ from ctograph._kernels.batch import BRANCHES, CONTROLLER, LOSSES, Graphs, Worlds
 from ctograph._kernels.fastcall import FastCall, layout
 from ctograph._kernels.state import COMMANDS, STEP, Graph, State, TargetState
 from ctograph.config import Scenario
+from ctograph.constraints import ConfigError
 from ctograph.controllers import StateView
 from ctograph.controllers.compiled import rules_of
 from ctograph.resources import check_memory
@@ -111,6 +112,12 @@ class WorldBatch:
 
     def __init__(self, scenario: Scenario, n_worlds: int, engine: str = "numba"):
         s = scenario
+        if s.target_motion != "random-walk":
+            raise ConfigError(
+                f"target_motion={s.target_motion!r}: the batched worlds move targets by "
+                "random walk only; the single and parallel environments take any motion "
+                "(docs/traffic.md)"
+            )
         check_memory(_batch_bytes(s, n_worlds), f"{n_worlds} worlds")
         self.scenario = s
         self.engine = engine
