@@ -360,3 +360,14 @@ def test_batched_worlds_refuse_trips_in_one_line():
 
     with pytest.raises(ConfigError, match="target_motion='trips': the batched worlds"):
         WorldBatch(Scenario(target_motion="trips"), 2)
+
+
+@pytest.mark.parametrize("predictor", ["learned", "oracle"])
+def test_a_controller_planning_from_a_view_sees_the_traffic(predictor):
+    spec = ControllerSpec("hchp", {"predictor": predictor})
+    sim = Simulation(Scenario(n_steps=100, target_motion="trips"), spec, seed=6)
+    sim.step(40)
+    view = sim.state
+    assert view.traffic is not None
+    from_view = spec.make().plan(view)
+    assert np.array_equal(from_view, sim._plan())

@@ -325,6 +325,7 @@ class Simulation:
             scenario=self.scenario,
             rng=self._rng,
             controller_key=int(self._keys.controller),
+            traffic=st.traffic,
         )
 
     # ----------------------------------------------------------------- stepping

@@ -71,6 +71,10 @@ class StateView:
     controller_key : int
         uint64 key of the same stream for the counter-based generator
         (``ctograph._kernels.random.uniform_np(key, plan_index, i)``).
+    traffic : Traffic, optional
+        The run's traffic record (``ctograph._kernels.state.Traffic``: the trips'
+        routes and destinations, the turn counts of the ``learned`` predictor;
+        docs/traffic.md), to be read only; None where there is none.
     """
 
     step: int
@@ -87,6 +91,7 @@ class StateView:
     scenario: Any
     rng: np.random.Generator
     controller_key: int
+    traffic: Any = None
 
 
 class Controller:

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ctograph._kernels.planner import register_planner
-from ctograph._kernels.state import Graph, Rules, State, TargetState, new_work
+from ctograph._kernels.state import Graph, Rules, State, TargetState, new_work, no_traffic
 from ctograph.controllers.base import Controller, StateView
 
 
@@ -94,6 +94,7 @@ class CompiledController(Controller):
             targets,
             np.array(view.targets, dtype=np.float64),
             np.array([view.step, view.plan_index], dtype=np.int64),
+            no_traffic() if view.traffic is None else view.traffic,
         )
         out = np.empty((view.observers.shape[0], 2))
         graph = Graph(g.xy, g.indptr, g.indices, g.lengths)
