@@ -32,7 +32,7 @@ import _replay  # noqa: E402
 from _replay import cycles_nb  # noqa: E402
 from ctograph import Scenario  # noqa: E402
 from ctograph._kernels import greedy as K  # noqa: E402
-from ctograph._kernels.state import TargetState  # noqa: E402
+from ctograph._kernels.state import TargetState, no_traffic  # noqa: E402
 
 STAGES = ("prediction", "grid", "goals", "covers", "greedy", "local_search", "idle_seek")
 
@@ -65,8 +65,9 @@ def _idle_nb(params, observers, destinations, goals, pts, grid, r2, chosen, coun
 
 
 @njit(cache=True)
-def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, rules, ticks,
-               outs):  # fmt: skip
+def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, rules, traffic,
+               result):  # fmt: skip
+    ticks, outs = result
     m = prev.shape[1]
     n_blocks = params.steps.shape[0]
     sensor_range = rules.sensor_range
@@ -82,7 +83,7 @@ def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, r
                        np.empty(cap, dtype=np.int64))  # fmt: skip
         ax = np.empty(n_blocks * m)
         ay = np.empty(n_blocks * m)
-        n = K.collect_points_nb(params, tg, graph, rules, pts, ax, ay)
+        n = K.collect_points_nb(params, tg, graph, rules, pts, ax, ay, traffic)
         pts = K.head_nb(pts, n)
         c1 = cycles_nb()
         grid = K.grid_nb(pts, n_blocks, rules.width, rules.height, sensor_range)
@@ -137,7 +138,7 @@ def main(argv=None) -> dict:
             ticks = np.zeros((n, len(STAGES)), dtype=np.uint64)
             outs = np.empty_like(run["out"])
             _stages_nb(run["params"], *(run[k] for k in fields), run["graph"], run["rules"],
-                       ticks, outs)  # fmt: skip
+                       no_traffic(), (ticks, outs))  # fmt: skip
             if not np.array_equal(outs, run["out"]):
                 raise AssertionError("the staged replay differs from the recorded plans")
             total += ticks.sum(axis=0).astype(np.float64)

@@ -38,9 +38,7 @@ Steps of one call:
    set. Every score is an integer sum from here on, so it does not depend on
    the order of summation and the NumPy twin agrees exactly. A target's
    anchor position at block b is the centroid of its points weighted by
-   probability (its most likely point if none has weight). A target that stays
-   on its edge over the distance has one point of probability 1, written
-   directly; only the targets that reach a vertex are searched.
+   probability (its most likely point if none has weight).
 2. **Goals** (a :class:`Goals` record). Anchors: every target and, with
    ``pairs``, two targets whose anchor positions in the first window are
    within 2 SR. Fixed points: every target's most likely point at the middle
@@ -81,8 +79,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import inline, jit
-from ctograph._kernels.prediction import default_limits, empty_predicted, predict_states_nb
-from ctograph._kernels.state import TargetState
+from ctograph._kernels.prediction import (
+    default_limits,
+    effective_kind,
+    empty_predicted,
+    predict_turns_nb,
+)
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
 QUANT = 65536.0
@@ -151,6 +153,7 @@ class GreedyParams(NamedTuple):
     local_sweeps: int  #: one-observer local search sweeps, >= 0
     swap_sweeps: int  #: two-observer swap sweeps, >= 0
     idle: int  #: KEEP, STAY or SEEK
+    predictor: int = 0  #: how predicted targets turn: UNIFORM, LEARNED or ORACLE
 
 
 class Points(NamedTuple):
@@ -195,7 +198,7 @@ def head_nb(pts, n):
 
 
 @jit
-def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
+def collect_points_nb(params, targets, graph, rules, pts, ax, ay, traffic):
     """Predicted points of every target at every sample block, with integer weights.
 
     Parameters
@@ -217,6 +220,8 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
         j``: the centroid of its points weighted by the quantised
         probabilities (summed in rank order), or its most likely point if
         none has weight. Field units.
+    traffic : Traffic
+        The run's traffic record, for ``params.predictor`` (``_kernels.prediction``).
 
     Returns
     -------
@@ -226,12 +231,7 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     steps = params.steps
     weights = params.weights
     max_paths = params.max_paths
-    xy = graph.xy
-    prev = targets.prev
-    nxt = targets.next
-    offset = targets.offset
-    length = targets.length
-    m = prev.shape[0]
+    m = targets.prev.shape[0]
     px = pts.px
     py = pts.py
     pw = pts.pw
@@ -239,56 +239,21 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
     pj = pts.pj
     pr = pts.pr
     limits = default_limits(max_paths)
-    # A target that stays on its edge has one point of probability 1, which
-    # predict_states_nb writes as below (its search root is a leaf); only the targets that
-    # reach a vertex are searched.
-    one = np.int64(math.floor(1.0 * QUANT + 0.5))
-    searched = np.empty(m, dtype=np.int64)
-    row_of = np.empty(m, dtype=np.int64)
+    pred = empty_predicted(m, max_paths)
+    oxy = pred.xy
+    oprob = pred.prob
+    ocount = pred.count
     n = 0
+    kind = effective_kind(params.predictor, traffic)
     for b in range(steps.shape[0]):
         distance = rules.target_speed * steps[b]
-        n_searched = 0
+        predict_turns_nb(graph, targets, distance, rules.u_turns, limits, pred, kind, traffic, 0)
         for j in range(m):
-            if offset[j] + distance >= length[j]:
-                row_of[j] = n_searched * max_paths
-                searched[n_searched] = j
-                n_searched += 1
-            else:
-                row_of[j] = -1
-        pred = empty_predicted(n_searched, max_paths)
-        if n_searched > 0:
-            idx = searched[:n_searched]
-            part = TargetState(prev[idx], nxt[idx], offset[idx], length[idx],
-                               targets.decisions[idx])  # fmt: skip
-            predict_states_nb(graph, part, distance, rules.u_turns, limits, pred)
-        oxy = pred.xy
-        oprob = pred.prob
-        ocount = pred.count
-        for j in range(m):
-            if row_of[j] < 0:
-                u = prev[j]
-                v = nxt[j]
-                f = (offset[j] + distance) / length[j]
-                x = xy[u, 0] + (xy[v, 0] - xy[u, 0]) * f
-                y = xy[u, 1] + (xy[v, 1] - xy[u, 1]) * f
-                px[n] = x
-                py[n] = y
-                pw[n] = one * weights[b]
-                pb[n] = b
-                pj[n] = j
-                pr[n] = 0
-                n += 1
-                sq = 0.0 + one
-                ax[b * m + j] = (0.0 + one * x) / sq
-                ay[b * m + j] = (0.0 + one * y) / sq
-                continue
-            base = row_of[j]
             sq = 0.0
             sx = 0.0
             sy = 0.0
-            for r in range(ocount[base // max_paths]):
-                row = base + r
+            for r in range(ocount[j]):
+                row = j * max_paths + r
                 q = np.int64(math.floor(oprob[row] * QUANT + 0.5))
                 if q <= 0:
                     continue
@@ -303,8 +268,8 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay):
                 sx += q * oxy[row, 0]
                 sy += q * oxy[row, 1]
             if sq == 0.0:
-                ax[b * m + j] = oxy[base, 0]
-                ay[b * m + j] = oxy[base, 1]
+                ax[b * m + j] = oxy[j * max_paths, 0]
+                ay[b * m + j] = oxy[j * max_paths, 1]
             else:
                 ax[b * m + j] = sx / sq
                 ay[b * m + j] = sy / sq
@@ -1301,7 +1266,7 @@ def plan_greedy_nb(params, work, call, key, state, graph, rules, out):
     )
     ax = np.empty(n_blocks * m)
     ay = np.empty(n_blocks * m)
-    n = collect_points_nb(params, tg, graph, rules, pts, ax, ay)
+    n = collect_points_nb(params, tg, graph, rules, pts, ax, ay, state.traffic)
     plan_points_nb(
         params, state.observers, state.destinations, head_nb(pts, n), ax, ay, m, rules, out
     )

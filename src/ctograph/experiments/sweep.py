@@ -125,7 +125,10 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
 
 def _keyer(scenario: Scenario, controller: ControllerSpec):
     """``seed -> run_key(scenario, controller, seed)``, hashing the common prefix once."""
-    d = {**scenario.identity(), "algorithm": controller.name, "params": dict(controller.params)}
+    params = dict(controller.params)
+    if params.get("predictor") == "uniform":  # added after 0.2: stored keys stay what they were
+        del params["predictor"]
+    d = {**scenario.identity(), "algorithm": controller.name, "params": params}
     prefix = hashlib.sha256(
         (json.dumps(d, sort_keys=True, separators=(",", ":")) + "#seed=").encode("utf-8")
     )
