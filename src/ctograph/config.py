@@ -110,8 +110,9 @@ CONSTRAINTS.update(ROAD_CONSTRAINTS)
 
 # ---- real traffic (docs/traffic.md): fields added after 0.2 ---------------------------------
 TRAFFIC_CONSTRAINTS = {
-    "target_motion": (Options(("random-walk", "trips")),
-                      "how targets move: uniform turns, or shortest-path trips, model §2"),
+    "target_motion": (Options(("random-walk", "trips", "sumo")),
+                      "how targets move: uniform turns, shortest-path trips, or the vehicles of "
+                      "a SUMO simulation of a .net.xml graph, model §2"),
 }  # fmt: skip
 CONSTRAINTS.update(TRAFFIC_CONSTRAINTS)
 #: Fields that enter a run's key only when they differ from their default, so that the keys
@@ -204,6 +205,7 @@ class Scenario:
             object.__setattr__(self, name, check(name, getattr(self, name), constraint, note))
         self._check_units()
         self._check_graph()
+        self._check_motion()
 
     # ---------------------------------------------- real roads and units
     def _check_units(self) -> None:
@@ -252,6 +254,30 @@ class Scenario:
                 raise ConfigError(f"graph={graph!r}: {why} (must be {roads.allowed()})")
         object.__setattr__(self, "graph_digest", roads.source_digest(graph))
         self._place(roads.load(graph, self._fit()), roads)
+
+    def _check_motion(self) -> None:
+        """``sumo`` needs the SUMO network itself, kept in metres, and seconds per step."""
+        if self.target_motion != "sumo":
+            return
+        from ctograph import roads
+
+        graph = self.graph
+        if not isinstance(graph, str) or roads.kind_of(graph) != "sumo":
+            shown = graph if isinstance(graph, str) else type(graph).__name__
+            raise ConfigError(
+                f"graph={shown!r}: target_motion='sumo' needs the path of the SUMO network the "
+                "vehicles drive on (.net.xml or .net.xml.gz)"
+            )
+        if self.fit_field:
+            raise ConfigError(
+                "fit_field=True: target_motion='sumo' reads SUMO positions in metres; the map "
+                "must keep its real size (fit_field = false)"
+            )
+        if self.seconds_per_step <= 0:
+            raise ConfigError(
+                "seconds_per_step: target_motion='sumo' needs the seconds a step lasts (SUMO's "
+                "step length), e.g. seconds_per_step = 1"
+            )
 
     def _fit(self) -> tuple[float, float] | None:
         return (self.width, self.height) if self.fit_field else None

@@ -127,6 +127,21 @@ def _traffic_of(world: World, controller) -> Traffic:
     return build_traffic(s.target_motion, world.graph, s.n_targets, learn, routes)
 
 
+def _start_sumo(world: World, state: State):
+    """The SUMO fleet of a ``sumo`` run, its departure points written into ``state``."""
+    from ctograph.sumo import LaneMap, SumoFleet, import_libsumo
+
+    import_libsumo()  # before the lane map: a missing extra is the first thing said
+    s = world.scenario
+    lanes = LaneMap(s.graph, world.graph)
+    fleet = SumoFleet(
+        s.graph, lanes, s.n_targets, world.seed, s.seconds_per_step,
+        s.target_speed / s.seconds_per_step,
+    )  # fmt: skip
+    state.target_xy[:] = fleet.initial(world.graph, state.targets)
+    return fleet
+
+
 def _read_only(a: np.ndarray) -> np.ndarray:
     v = a.view()
     v.setflags(write=False)
@@ -237,6 +252,8 @@ class Simulation:
             np.zeros(2, dtype=np.int64),
             _traffic_of(world, self.controller),
         )
+        # SUMO's vehicles are stepped from Python, outside the compiled loop (docs/traffic.md)
+        self._fleet = _start_sumo(world, self._state) if s.target_motion == "sumo" else None
         self._counts = np.zeros(s.n_steps, dtype=np.int64)
         self._tracks = new_tracks(record, s.n_steps, s.n_observers, s.n_targets)
         if record:
@@ -258,7 +275,7 @@ class Simulation:
         # what runs the steps: the compiled loop, or a Python loop over "numba" or "numpy" kernels
         if self.backend == "numpy":
             self._engine = "numpy"
-        elif self._compiled and self.backend == "compiled":
+        elif self._compiled and self.backend == "compiled" and self._fleet is None:
             self._engine = "compiled"
         else:
             self._engine = "numba"
@@ -489,11 +506,13 @@ class Simulation:
             st = self._state
             st.clock[COMMANDS] += 1
             step_np.command_np(new, st.destinations, t, self._rules, self._keys.losses)
+            self._move_vehicles()
             self._counts[t] = step_np.physics_np(st, self._graph, self._rules, self._keys.branches)
             self._record(t)
         else:
             from ctograph._kernels.loop import command_step_nb
 
+            self._move_vehicles()
             _fast(command_step_nb).call(
                 self._layout_of_graph(), new, self._state, self._graph, self._rules, self._keys,
                 self._counts, self._tracks,
@@ -553,8 +572,19 @@ class Simulation:
                 new = self._plan()
                 st.clock[COMMANDS] += 1
                 command(new, st.destinations, t, rules, keys.losses)
+            self._move_vehicles()
             self._counts[t] = physics(st, graph, rules, keys.branches, *extra)
             self._record(t)
+
+    def _move_vehicles(self) -> None:
+        """Sub-step 3 of a ``sumo`` run, before the compiled rest of the step: one SUMO step."""
+        if self._fleet is None:
+            return
+        st = self._state
+        backend = "numpy" if self._engine == "numpy" else "numba"
+        self._fleet.advance(self.world.graph, st.targets, st.target_xy, backend)
+        if st.clock[STEP] + 1 >= self.scenario.n_steps:
+            self._fleet.close()  # the last step: SUMO is free for the next run of the process
 
     # ------------------------------------------------------------------ results
     def result(self) -> RunResult:
@@ -589,6 +619,11 @@ class Simulation:
     # ---------------------------------------------------------------- branching
     def snapshot(self) -> Snapshot:
         """A copy of the whole state (controller and its memory included), to restore later."""
+        if self._fleet is not None:
+            raise RuntimeError(
+                "snapshot: a target_motion='sumo' run cannot be branched (its vehicles live in "
+                "the one SUMO of this process)"
+            )
         return Snapshot(
             world=self.world,
             spec=self.spec,
@@ -625,6 +660,7 @@ class Simulation:
         sim._progress = None
         sim._reset_done = snapshot.reset_done
         sim._wall = snapshot.wall_seconds
+        sim._fleet = None
         sim._setup_controller()
         return sim
 

@@ -9,7 +9,7 @@ move, targets move, count_t). Same arguments as the kernels ``command_nb`` and
 from __future__ import annotations
 
 from ctograph import metric, observers, schedule, targets, traffic
-from ctograph._kernels.state import STEP, TRIPS
+from ctograph._kernels.state import RANDOM_WALK, STEP, TRIPS
 
 
 def command_np(new, destinations, t, rules, losses_key) -> None:
@@ -26,8 +26,9 @@ def physics_np(state, graph, rules, branches_key) -> int:
     tr = state.traffic
     if tr.motion == TRIPS:
         traffic.advance_trips_np(graph, state.targets, tr, rules.target_speed, branches_key)
-    else:
+    elif tr.motion == RANDOM_WALK:
         targets.advance_np(graph, state.targets, rules.target_speed, rules.u_turns, branches_key)
+    # SUMO: the vehicles were moved and written into the targets before this call
     state.target_xy[:] = targets.positions_np(graph, state.targets)
     state.clock[STEP] += 1
     if tr.counts.shape[0] > 0:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ctograph._kernels.random import uniform_np
-from ctograph._kernels.state import NO_GOAL, RANDOM_WALK, TRIPS, TargetState, Traffic
+from ctograph._kernels.state import NO_GOAL, RANDOM_WALK, SUMO, TRIPS, TargetState, Traffic
 from ctograph._kernels.traffic import NEVER, fresh_shares_nb, route_slots_nb
 
 __all__ = [
@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 #: Target motion models, by the name ``Scenario.target_motion`` takes.
-MOTIONS = {"random-walk": RANDOM_WALK, "trips": TRIPS}
+MOTIONS = {"random-walk": RANDOM_WALK, "trips": TRIPS, "sumo": SUMO}
 #: Dirichlet pseudo-count of every allowed turn of the ``learned`` predictor: with none
 #: seen, the prediction is uniform; each turn seen weighs as much as the prior of one.
 LEARN_PRIOR = 1.0
@@ -121,7 +121,7 @@ def build_traffic(
 
     Parameters
     ----------
-    motion : {"random-walk", "trips"}
+    motion : {"random-walk", "trips", "sumo"}
         ``Scenario.target_motion``.
     graph : RoadGraph
         The road graph.

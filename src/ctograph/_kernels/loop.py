@@ -22,7 +22,7 @@ from ctograph._kernels.observers import clip_nb, move_nb
 from ctograph._kernels.planner import plan
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.record import record_nb
-from ctograph._kernels.state import COMMANDS, STEP, TRIPS
+from ctograph._kernels.state import COMMANDS, RANDOM_WALK, STEP, TRIPS
 from ctograph._kernels.targets import advance_positions_nb
 from ctograph._kernels.traffic import advance_trips_nb, observe_nb
 
@@ -60,10 +60,11 @@ def physics_nb(state, graph, rules, branches_key, counter):
         advance_trips_nb(
             graph, state.targets, traffic, rules.target_speed, branches_key, state.target_xy
         )
-    else:
+    elif traffic.motion == RANDOM_WALK:
         advance_positions_nb(
             graph, state.targets, rules.target_speed, rules.u_turns, branches_key, state.target_xy
         )
+    # SUMO: the vehicles were moved and written into the targets before this call
     state.clock[STEP] += 1
     if traffic.counts.shape[0] > 0:  # the command learns the turns it sees
         observe_nb(

@@ -76,6 +76,9 @@ class Keys(NamedTuple):
 #: Target motion models (:attr:`Traffic.motion`; docs/traffic.md).
 RANDOM_WALK = 0
 TRIPS = 1
+#: Vehicles of a SUMO simulation, written into the targets' state from outside the compiled
+#: step (:mod:`ctograph.sumo`); the step kernels leave the targets as they find them.
+SUMO = 2
 #: :attr:`Traffic.goal` of a target that draws a destination at the next vertex it reaches.
 NO_GOAL = -1
 
@@ -88,7 +91,7 @@ class Traffic(NamedTuple):
     during a run. Docs: docs/traffic.md.
     """
 
-    motion: int  #: RANDOM_WALK or TRIPS
+    motion: int  #: RANDOM_WALK, TRIPS or SUMO
     #: (V, V) int32 for trips: ``hop[d, v]`` is the CSR slot of the edge leaving v on the
     #: shortest path to d (the shortest of parallel edges), -1 for v == d
     hop: np.ndarray
