@@ -294,6 +294,11 @@ class Simulation:
         return self.world.seed
 
     @property
+    def sumo_fleet(self):
+        """The :class:`ctograph.sumo.SumoFleet` of a ``sumo`` run (None for other motions)."""
+        return self._fleet
+
+    @property
     def t(self) -> int:
         """Steps done so far."""
         return int(self._state.clock[STEP])

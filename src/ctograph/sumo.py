@@ -224,6 +224,10 @@ class SumoFleet:
     sumo_seconds : float
         Wall time spent in SUMO (its steps and the calls that read and steer
         the vehicles) since the start, seconds.
+    reroutes : int
+        New destinations given so far (vehicles that reached theirs).
+    on_road : int
+        Vehicles on the road after the last step (the others wait to enter or teleport).
     """
 
     _running: SumoFleet | None = None
@@ -232,7 +236,9 @@ class SumoFleet:
                  seconds_per_step: float, max_speed: float):  # fmt: skip
         self._sumo = import_libsumo()
         if not lanes.edge_ids:
-            raise ConfigError(f"graph={str(net_path)!r}: no SUMO edge of the network is on the graph")
+            raise ConfigError(
+                f"graph={str(net_path)!r}: no SUMO edge of the network is on the graph"
+            )
         self.lanes = lanes
         self.n_vehicles = int(n_vehicles)
         self._rng = np.random.default_rng([int(seed), 0x53554D4F])  # "SUMO"
@@ -240,6 +246,7 @@ class SumoFleet:
         self._routes: list[tuple[str, ...]] = [()] * self.n_vehicles
         self.sumo_seconds = 0.0
         self.reroutes = 0
+        self.on_road = 0
         self.closed = False
         if SumoFleet._running is not None:
             SumoFleet._running.close()
@@ -314,6 +321,7 @@ class SumoFleet:
                 self._subscribed.add(vid)
         arrived = sumo.simulation.getArrivedIDList()
         seen = sumo.vehicle.getAllSubscriptionResults()
+        self.on_road = len(seen)
         elapsed = time.perf_counter() - start
         lanes = self.lanes
         road_var, pos_var, index_var = self._vars
@@ -430,7 +438,9 @@ def write_net(graph: RoadGraph, path, speed: float = 13.89) -> Path:
     except ImportError:
         netconvert = shutil.which("netconvert")
     if netconvert is None:
-        raise ConfigError("writing a SUMO network needs netconvert (pip install 'ctograph[traffic]')")
+        raise ConfigError(
+            "writing a SUMO network needs netconvert (pip install 'ctograph[traffic]')"
+        )
     xy = graph.xy + np.asarray(graph.origin, dtype=np.float64)
     chains = _chains_of(graph)
     junctions = sorted({c[0] for c in chains} | {c[-1] for c in chains})
@@ -440,7 +450,10 @@ def write_net(graph: RoadGraph, path, speed: float = 13.89) -> Path:
         edges = Path(tmp) / "roads.edg.xml"
         nodes.write_text(
             "<nodes>\n"
-            + "".join(f'  <node id="n{v}" x="{float(xy[v, 0])!r}" y="{float(xy[v, 1])!r}"/>\n' for v in junctions)
+            + "".join(
+                f'  <node id="n{v}" x="{float(xy[v, 0])!r}" y="{float(xy[v, 1])!r}"/>\n'
+                for v in junctions
+            )
             + "</nodes>\n"
         )
         lines = []
@@ -452,10 +465,13 @@ def write_net(graph: RoadGraph, path, speed: float = 13.89) -> Path:
                     f'speed="{float(speed)!r}" shape="{shape}"/>\n'
                 )
         edges.write_text("<edges>\n" + "".join(lines) + "</edges>\n")
-        subprocess.run(
+        done = subprocess.run(
             [netconvert, "--node-files", str(nodes), "--edge-files", str(edges),
-             "--output-file", str(path), "--tls.guess", "true", "--tls.guess.threshold", "40", "--offset.disable-normalization",
-             "true", "--no-warnings", "true"],
-            check=True, capture_output=True,
+             "--output-file", str(path), "--tls.guess", "true", "--tls.guess.threshold", "40",
+             "--offset.disable-normalization", "true", "--no-warnings", "true"],
+            capture_output=True, text=True,
         )  # fmt: skip
+    if done.returncode != 0:
+        said = (done.stderr.strip().splitlines() or ["no message"])[-1]
+        raise ConfigError(f"netconvert could not write {str(path)!r}: {said}")
     return path
