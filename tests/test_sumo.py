@@ -197,10 +197,12 @@ def test_cli_refuses_sumo_on_another_graph_in_one_line(tmp_path, monkeypatch, ca
     assert "sumo" in lines[0] and list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(HAS_LIBSUMO, reason="checks the message given without libsumo")
-def test_without_libsumo_a_run_names_the_extra():
+def test_without_libsumo_a_run_names_the_extra(monkeypatch):
+    import sys
+
     from ctograph import Simulation
 
+    monkeypatch.setitem(sys.modules, "libsumo", None)  # as if the extra were not installed
     with pytest.raises(ConfigError, match=r"ctograph\[traffic\]"):
         Simulation(_sumo_scenario(), "kmeans", 0)
 
