@@ -81,6 +81,8 @@ class LaneMap:
     ----------
     edge_ids : tuple of str
         The SUMO edges that lie on the graph, in the network's order.
+    index : dict of str to int
+        Position of each of them in :attr:`edge_ids`.
     lane_length : ndarray of shape (K,), float64
         Their lengths in SUMO (lane 0), metres.
     chain_length : ndarray of shape (K,), float64
