@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import hostile
@@ -135,3 +135,67 @@ def test_the_run_file_loader_gives_tables_or_a_clean_error(tmp_path_factory, tex
         assert "\n" not in str(exc)
     else:
         assert isinstance(world, dict) and isinstance(controller, dict)
+
+
+COORDINATES = st.one_of(
+    st.integers(0, 100),
+    st.integers(0, 100),  # mostly sane, so that some files are valid maps
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(["", "x", "1e308", "-0"]),
+)
+GRAPHML_NODES = st.one_of(
+    st.lists(st.tuples(st.integers(0, 6), COORDINATES, COORDINATES), max_size=7),  # ids repeat
+    st.lists(st.tuples(st.integers(0, 100), st.integers(0, 100)), min_size=2, max_size=8).map(
+        lambda xy: [(i, x, y) for i, (x, y) in enumerate(xy)]  # well formed
+    ),
+)
+GRAPHML_EDGES = st.lists(
+    st.tuples(
+        st.integers(0, 7),
+        st.integers(0, 7),
+        st.sampled_from([None, None, None, "", "0", "-3", "nan", "12"]),
+    ),
+    max_size=10,
+)
+
+
+def _graphml(nodes, edges, crs: str) -> str:
+    keys = ('<key id="x" for="node" attr.name="x" attr.type="string"/>'
+            '<key id="y" for="node" attr.name="y" attr.type="string"/>'
+            '<key id="length" for="edge" attr.name="length" attr.type="string"/>'
+            '<key id="crs" for="graph" attr.name="crs" attr.type="string"/>')  # fmt: skip
+    body = "".join(f'<node id="n{i}"><data key="x">{x}</data><data key="y">{y}</data></node>'
+                   for i, x, y in nodes)  # fmt: skip
+    body += "".join(f'<edge source="n{a}" target="n{b}">'
+                    + ("" if w is None else f'<data key="length">{w}</data>') + "</edge>"
+                    for a, b, w in edges)  # fmt: skip
+    graph_data = f'<data key="crs">{crs}</data>' if crs else ""
+    return ('<?xml version="1.0" encoding="UTF-8"?><graphml '
+            'xmlns="http://graphml.graphdrawing.org/xmlns">' + keys
+            + f'<graph edgedefault="undirected">{graph_data}{body}</graph></graphml>')  # fmt: skip
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(GRAPHML_NODES, GRAPHML_EDGES, st.sampled_from(["", "epsg:4326", "EPSG:32635", "nonsense"]),
+       st.booleans(), st.sampled_from([0, 0, 0, 5, 20, 39]))  # fmt: skip
+def test_the_graphml_loader_gives_a_valid_run_or_a_clean_error(tmp_path_factory, nodes, edges,
+                                                               crs, fit, cut):  # fmt: skip
+    """Generated GraphML (odd coordinates, repeated ids, loops, bad lengths, cut short)."""
+    import ctograph
+    from ctograph.graph import GraphError
+
+    text = _graphml(nodes, edges, crs)
+    if cut:
+        text = text[: len(text) * cut // 41]  # a torn file
+    path = tmp_path_factory.mktemp("graphml") / "roads.graphml"
+    path.write_text(text)
+    try:
+        scenario = Scenario(graph=str(path), fit_field=fit, n_steps=5, n_targets=3,
+                            n_observers=2)  # fmt: skip
+        result = ctograph.simulate(scenario, "kmeans", seed=0)
+    except (ConfigError, GraphError) as exc:
+        event("a clean error")
+        assert "\n" not in str(exc).strip()
+    else:
+        event("a valid run")
+        assert 0.0 <= result.rho <= 1.0 and result.counts.shape == (5,)
