@@ -1,7 +1,8 @@
 """Real traffic and learned prediction: rho and prediction quality (docs/traffic.md).
 
 For each world (the model's 40-vertex Delaunay scenario, and docs/helsinki.toml)
-and each target motion (``random-walk``, ``trips``):
+and each target motion (``random-walk``, ``trips``; and, with ``--motions sumo``,
+the vehicles of a SUMO simulation on Helsinki only, extra ``[traffic]``):
 
 - rho of ``kmeans``, and of ``hchp`` and ``greedy-predictive`` with each
   predictor (``uniform``, ``learned``, ``oracle``), on the same seeds (paired:
@@ -17,16 +18,26 @@ and each target motion (``random-walk``, ``trips``):
   kept) and log-loss (-ln of the probability given to the true point, floored
   at 1e-6).
 
+Under ``sumo`` the network is the shipped Helsinki map written as a SUMO net by
+``ctograph.sumo.write_net`` into a temporary folder, the world docs/helsinki.toml's.
+The ``oracle`` predictor is not run there: it predicts as ``uniform`` for any
+motion but trips (``effective_kind``), so its runs are the uniform ones. The
+prediction quality is not measured under ``sumo``: it branches the run with
+``snapshot()``, which a SUMO run refuses.
+
 Usage::
 
-    python benchmarks/traffic_compare.py [--seeds 20] [--every 50]
+    python benchmarks/traffic_compare.py [--seeds 20] [--every 50] [--motions random-walk,trips]
 
-Writes ``benchmarks/results/traffic.json`` and ``docs/traffic-results.md``.
+Writes ``benchmarks/results/traffic.json`` and ``docs/traffic-results.md``. The
+cells of motions not run this time are kept from the previous traffic.json, each
+with the command and load average of the run that made it.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 from pathlib import Path
 
@@ -37,7 +48,7 @@ _common.setup_env()
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from ctograph import ControllerSpec, Scenario, Simulation, simulate  # noqa: E402
+from ctograph import ControllerSpec, Scenario, Simulation, roads, simulate  # noqa: E402
 from ctograph._kernels.prediction import (  # noqa: E402
     LEARNED,
     ORACLE,
@@ -55,6 +66,9 @@ KINDS = {"uniform": UNIFORM, "learned": LEARNED, "oracle": ORACLE}
 HORIZONS = (4, 10, 30)
 MAX_PATHS = 64
 FLOOR = 1e-6
+MOTIONS = ("random-walk", "trips", "sumo")
+#: Motions whose oracle predicts as uniform (``effective_kind``): its runs are not repeated.
+ORACLE_IS_UNIFORM = ("random-walk", "sumo")
 
 
 def worlds() -> dict[str, Scenario]:
@@ -62,10 +76,10 @@ def worlds() -> dict[str, Scenario]:
     return {"delaunay": Scenario(), "helsinki": helsinki}
 
 
-def controllers() -> list[tuple[str, ControllerSpec]]:
+def controllers(predictors=PREDICTORS) -> list[tuple[str, ControllerSpec]]:
     out = [("kmeans", ControllerSpec("kmeans"))]
     for name in ("hchp", "greedy-predictive"):
-        out += [(f"{name}/{p}", ControllerSpec(name, {"predictor": p})) for p in PREDICTORS]
+        out += [(f"{name}/{p}", ControllerSpec(name, {"predictor": p})) for p in predictors]
     return out
 
 
@@ -76,11 +90,11 @@ def interval(x) -> tuple[float, float]:
     return float(x.mean()), float(half)
 
 
-def rho_table(scenario: Scenario, seeds: range) -> dict[str, list[float]]:
-    rho = {label: [] for label, _ in controllers()}
+def rho_table(scenario: Scenario, seeds: range, predictors=PREDICTORS) -> dict[str, list[float]]:
+    rho = {label: [] for label, _ in controllers(predictors)}
     for seed in seeds:
         world = World.build(scenario, seed)
-        for label, spec in controllers():
+        for label, spec in controllers(predictors):
             rho[label].append(simulate(scenario, spec, seed, world=world).rho)
     return rho
 
@@ -160,19 +174,23 @@ def prediction_quality(scenario: Scenario, seeds: range, every: int) -> dict:
     return summary
 
 
-def markdown(results: dict, seeds: int, load: list[float]) -> str:
+def markdown(results: dict) -> str:
     lines = [
         "<!-- written by benchmarks/traffic_compare.py; do not edit by hand -->",
         "",
-        f"{seeds} paired seeds (0..{seeds - 1}) per cell; 95 % intervals of the mean by "
-        "Student t; load average before the run "
-        f"{load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.",
+        "Paired seeds 0..n-1 per cell (the same world and target trajectories for every "
+        "controller); 95 % intervals of the mean by Student t. Each section names the run "
+        "that made it and the load average before that run.",
         "",
     ]
     for world, by_motion in results.items():
         for motion, res in by_motion.items():
-            lines += [f"### {world}, {motion}", "", "| controller | rho | vs uniform |",
-                      "|---|---|---|"]  # fmt: skip
+            run = res["run"]
+            load = ", ".join(f"{x:.2f}" for x in run["load_before"])
+            lines += [f"### {world}, {motion}", "",
+                      f"{run['seeds']} seeds, {run['n_steps']:,} steps; `{run['command']}`; "
+                      f"load average before the run {load}.", "",
+                      "| controller | rho | vs uniform |", "|---|---|---|"]  # fmt: skip
             rho = res["rho"]
             for label in rho:
                 mean, half = interval(rho[label])
@@ -183,16 +201,57 @@ def markdown(results: dict, seeds: int, load: list[float]) -> str:
                     dm, dh = interval(d)
                     diff = f"{dm:+.4f} ± {dh:.4f}"
                 lines.append(f"| {label} | {mean:.4f} ± {half:.4f} | {diff} |")
-            lines += ["", "| h (steps) | predictor | hit rate | coverage | log-loss | n |",
-                      "|---|---|---|---|---|---|"]  # fmt: skip
+                if predictor == "learned" and f"{family}/oracle" not in rho:
+                    lines.append(f"| {family}/oracle | = {family}/uniform (not run) | |")
+            if res["prediction"]:
+                lines += ["", "| h (steps) | predictor | hit rate | coverage | log-loss | n |",
+                          "|---|---|---|---|---|---|"]  # fmt: skip
             for h, by in res["prediction"].items():
                 for name, q in by.items():
                     lines.append(
                         f"| {h} | {name} | {q['hit']:.3f} | {q['covered']:.3f} | "
                         f"{q['log_loss']:.3f} | {q['n']:,} |"
                     )
+            notes = []
+            if motion in ORACLE_IS_UNIFORM:
+                notes.append(
+                    f"Under {motion} the oracle predicts as uniform (effective_kind): "
+                    "its runs are the uniform ones."
+                )
+            if not res["prediction"]:
+                notes.append(
+                    "Prediction quality not measured: it branches the run with snapshot(), "
+                    f"which a {motion} run refuses."
+                )
+            lines += ["", *notes] if notes else []
             lines.append("")
     return "\n".join(lines)
+
+
+def previous_cells() -> dict:
+    """The cells of the last traffic.json, each with the run that made it."""
+    old = _common.read("traffic")
+    if old is None:
+        return {}
+    cells, steps = old["results"], {world: s.n_steps for world, s in worlds().items()}
+    for world, by_motion in cells.items():
+        for res in by_motion.values():
+            run = {"seeds": old["seeds"], "command": old["command"], "n_steps": steps[world]}
+            res.setdefault("run", {**run, "load_before": old["load_before"]})
+    return cells
+
+
+def scenarios(motion: str, net_dir: Path) -> dict[str, Scenario]:
+    """The worlds a motion runs on: both for random-walk and trips; Helsinki's SUMO net for sumo."""
+    if motion != "sumo":
+        return {world: base.replace(target_motion=motion) for world, base in worlds().items()}
+    from ctograph.sumo import write_net
+
+    net = net_dir / "helsinki.net.xml"
+    if not net.exists():
+        write_net(roads.load("helsinki"), net)
+    helsinki = worlds()["helsinki"]
+    return {"helsinki": helsinki.replace(graph=str(net), target_motion="sumo")}
 
 
 def main() -> None:
@@ -200,22 +259,37 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--every", type=int, default=50, help="steps between prediction checks")
     ap.add_argument("--quality-seeds", type=int, default=5, help="seeds of the quality runs")
+    ap.add_argument("--motions", default="random-walk,trips",
+                    help=f"comma-separated, of {', '.join(MOTIONS)}")  # fmt: skip
+    ap.add_argument("--steps", type=int, default=None, help="n_steps (default: each world's)")
     ap.add_argument("--out", type=Path, default=_common.DOCS / "traffic-results.md")
     args = ap.parse_args()
+    motions = args.motions.split(",")
+    if any(m not in MOTIONS for m in motions):
+        ap.error(f"--motions: each of {', '.join(MOTIONS)}, got {args.motions!r}")
     started, load = time.time(), _common.load()
-    results = {}
-    for world, base in worlds().items():
-        results[world] = {}
-        for motion in ("random-walk", "trips"):
-            s = base.replace(target_motion=motion)
-            t0 = time.time()
-            rho = rho_table(s, range(args.seeds))
-            quality = prediction_quality(s, range(args.quality_seeds), args.every)
-            results[world][motion] = {"rho": rho, "prediction": quality}
-            print(f"{world} {motion}: {time.time() - t0:.1f} s", flush=True)
-    args.out.write_text(markdown(results, args.seeds, load) + "\n")
+    results = previous_cells()
+    with tempfile.TemporaryDirectory() as net_dir:
+        for motion in motions:
+            for world, s in scenarios(motion, Path(net_dir)).items():
+                if args.steps is not None:
+                    s = s.replace(n_steps=args.steps)
+                t0 = time.time()
+                oracle = motion not in ORACLE_IS_UNIFORM
+                rho = rho_table(s, range(args.seeds), PREDICTORS if oracle else PREDICTORS[:2])
+                quality = (
+                    {} if motion == "sumo"
+                    else prediction_quality(s, range(args.quality_seeds), args.every)
+                )  # fmt: skip
+                run = {"seeds": args.seeds, "n_steps": s.n_steps, "command": _common.command(),
+                       "load_before": load}  # fmt: skip
+                cell = {"rho": rho, "prediction": quality, "run": run}
+                results.setdefault(world, {})[motion] = cell
+                print(f"{world} {motion}: {time.time() - t0:.1f} s", flush=True)
+    ordered = {w: {m: by[m] for m in MOTIONS if m in by} for w, by in results.items()}
+    args.out.write_text(markdown(ordered) + "\n")
     print(f"wrote {_common.portable(str(args.out))}")
-    _common.write("traffic", {"results": results, "seeds": args.seeds}, started, load)
+    _common.write("traffic", {"results": ordered, "seeds": args.seeds}, started, load)
 
 
 if __name__ == "__main__":
