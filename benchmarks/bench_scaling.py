@@ -20,6 +20,13 @@ points of each curve (``benchmarks/plots.py`` draws them).
 Usage::
 
     python benchmarks/bench_scaling.py [--axes N,M,V,h] [--quick]
+    python benchmarks/bench_scaling.py --planners [--axes N,M,V,L] [--budget 0.05] [--repeats 1]
+
+``--planners``: ``kmeans``, ``hchp`` and ``greedy-predictive`` (with ``hold``
+for the net plan cost) for N = 12..500, M = 24..10,000, V = 40..20,000, then
+(axis ``L``) ``greedy-predictive`` on one world of N = 100, M = 1,000,
+V = 5,000: the CPU time of its first two plans (:func:`large_point`); written
+to ``benchmarks/results/scaling_planners.json`` (axes not run are kept).
 
 Axes not run are kept from the previous ``benchmarks/results/scaling.json``.
 """
@@ -48,6 +55,15 @@ AXES = {
 }
 HORIZONS = [1, 2, 3, 5, 8, 10, 15, 20, 30, 40]
 CONTROLLERS = ("hold", "kmeans", "hc", "hch", "hchp")
+#: ``--planners``: the planners compared, on these axes (results in ``scaling_planners.json``).
+PLANNERS = ("hold", "kmeans", "hchp", "greedy-predictive")
+PLANNER_AXES = {
+    "N": [12, 25, 50, 100, 200, 500],
+    "M": [24, 100, 300, 1000, 3000, 10_000],
+    "V": [40, 100, 300, 1000, 3000, 10_000, 20_000],
+}
+#: ``--planners``: one large world, where ``greedy-predictive``'s plans are timed call by call.
+LARGE = {"n_observers": 100, "n_targets": 1000, "n_vertices": 5000}
 QUICK = {
     "N": [12, 100, 1000],
     "M": [24, 1000, 100_000],
@@ -133,6 +149,34 @@ def world_parts(n_vertices: int, seed: int = 0) -> dict:
     }
 
 
+def large_point(seed: int = 0) -> dict:
+    """``greedy-predictive`` on the :data:`LARGE` world: CPU time of its first two plans.
+
+    Runs of 1 step (one plan, at step 0) and of ``period + 1`` steps (two
+    plans) on the same prebuilt world; the second plan's cost is their
+    difference (with ``period`` steps of simulation, negligible beside it).
+    """
+    s = Scenario().replace(**LARGE)
+    w, build_s, _ = _common.cpu_seconds(World.build, s, seed)
+    out = {**LARGE, "seed": seed, "world_build_s": build_s, "runs": []}
+    for steps in (1, s.period + 1):
+        run = s.replace(n_steps=steps)
+        r, wall, cpu = _common.cpu_seconds(
+            simulate,
+            run,
+            "greedy-predictive",
+            seed=seed,
+            world=dataclasses.replace(w, scenario=run),
+        )
+        out["runs"].append({"n_steps": steps, "n_plans": r.n_plans, "cpu_s": cpu, "wall_s": wall})
+    first, both = out["runs"][0]["cpu_s"], out["runs"][1]["cpu_s"]
+    out["first_plan_cpu_s"], out["second_plan_cpu_s"] = first, both - first
+    print(f"N={LARGE['n_observers']} M={LARGE['n_targets']} V={LARGE['n_vertices']}: "
+          f"greedy-predictive first plan {first:.2f} s CPU, second {both - first:.2f} s",
+          flush=True)  # fmt: skip
+    return out
+
+
 def axis(key: str, values, names, budget, repeats) -> dict:
     field, _ = AXES[key]
     base = Scenario()
@@ -206,9 +250,14 @@ def main(argv=None) -> dict:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--seeds", type=int, default=3, help="runs recorded per horizon")
     p.add_argument("--quick", action="store_true", help="3 points per axis")
+    p.add_argument("--planners", action="store_true",
+                   help="kmeans, hchp and greedy-predictive on the axes N, M, V and one large "
+                        "world (scaling_planners.json)")  # fmt: skip
     args = p.parse_args(argv)
     started, load_before = time.time(), _common.load()
     World.build(Scenario(), 0)  # imports scipy.spatial: not part of any point
+    if args.planners:
+        return planners(args, started, load_before)
     previous = _common.read("scaling") or {}
     data = {"axes": dict(previous.get("axes", {}))}  # axes not run now are kept
     for key in [a for a in args.axes.split(",") if a]:
@@ -219,6 +268,31 @@ def main(argv=None) -> dict:
             values = QUICK[key] if args.quick else AXES[key][1]
             data["axes"][key] = axis(key, values, CONTROLLERS, args.budget, args.repeats)
         _common.write("scaling", data, started, load_before)
+    return data
+
+
+def planners(args, started: float, load_before) -> dict:
+    """The ``--planners`` set: axes N, M, V for :data:`PLANNERS`, then :data:`LARGE`."""
+    previous = _common.read("scaling_planners") or {}
+    data: dict = {"controllers": list(PLANNERS), "axes": dict(previous.get("axes", {}))}
+    if "large" in previous:
+        data["large"] = previous["large"]
+    keys = [a for a in args.axes.split(",") if a]
+    # where each part was measured: the command, start and load of the run that made it
+    here = {"command": _common.command(), "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "load_before": load_before}  # fmt: skip
+    data["provenance"] = dict(previous.get("provenance", {}))
+    if not data["provenance"] and previous.get("axes"):
+        old = {k: previous.get(k) for k in ("command", "started", "load_before", "load_after")}
+        data["provenance"] = {key: old for key in previous["axes"]}
+    data["provenance"].update({k: here for k in keys if k in PLANNER_AXES or k == "L"})
+    for key in [k for k in keys if k in PLANNER_AXES]:
+        values = PLANNER_AXES[key]
+        data["axes"][key] = axis(key, values, PLANNERS, args.budget, args.repeats)
+        _common.write("scaling_planners", data, started, load_before)
+    if "L" in keys:
+        data["large"] = large_point()
+        _common.write("scaling_planners", data, started, load_before)
     return data
 
 
