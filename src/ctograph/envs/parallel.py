@@ -17,7 +17,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from ctograph import metric
 from ctograph.envs import observe
 from ctograph.envs.options import env_options
-from ctograph.envs.single import SEED_BOUND, render_state
+from ctograph.envs.single import new_episode, render_state, running
 from ctograph.simulation import Simulation
 
 __all__ = ["CTOParallelEnv", "aec_env", "parallel_env"]
@@ -85,19 +85,14 @@ class CTOParallelEnv(ParallelEnv):
     def reset(self, seed=None, options=None):
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
-        world_seed = seed if seed is not None else int(self._np_random.integers(SEED_BOUND))
-        self.simulation = Simulation(self.scenario, "hold", world_seed)
+        self.simulation, world_seed = new_episode(self.scenario, seed, self._np_random)
         self.agents = list(self.possible_agents)
         view = self.simulation.state
         infos = {a: {"t": 0, "seed": world_seed} for a in self.agents}
         return self._observe(view), infos
 
     def step(self, actions):
-        sim = self.simulation
-        if sim is None:
-            raise RuntimeError("call reset() before step()")
-        if sim.done:
-            raise RuntimeError("the episode is over (truncated): call reset()")
+        sim = running(self.simulation)
         before = sim.state
         t0 = before.step
         acting = [agent in actions for agent in self.possible_agents]

@@ -68,6 +68,24 @@ def render_state(view, title: str = "ctograph/CTO-v0") -> np.ndarray:
         plt.close(fig)
 
 
+def new_episode(scenario, seed, rng) -> tuple[Simulation, int]:
+    """A new episode's simulation and its world seed (drawn from ``rng`` when ``seed`` is None).
+
+    The simulation's own controller is ``hold``: the agent's actions drive the observers.
+    """
+    world_seed = seed if seed is not None else int(rng.integers(SEED_BOUND))
+    return Simulation(scenario, "hold", world_seed), world_seed
+
+
+def running(sim: Simulation | None) -> Simulation:
+    """``sim`` if an episode is under way; RuntimeError before reset() or after the end."""
+    if sim is None:
+        raise RuntimeError("call reset() before step()")
+    if sim.done:
+        raise RuntimeError("the episode is over (truncated): call reset()")
+    return sim
+
+
 class CTOEnv(gym.Env):
     """The cooperative target observation problem with the central command as the agent.
 
@@ -121,17 +139,12 @@ class CTOEnv(gym.Env):
     # ------------------------------------------------------------------ API
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        world_seed = seed if seed is not None else int(self.np_random.integers(SEED_BOUND))
-        self.simulation = Simulation(self.scenario, "hold", world_seed)
+        self.simulation, world_seed = new_episode(self.scenario, seed, self.np_random)
         view = self.simulation.state
         return self._observe(view), {"t": 0, "seed": world_seed}
 
     def step(self, action):
-        sim = self.simulation
-        if sim is None:
-            raise RuntimeError("call reset() before step()")
-        if sim.done:
-            raise RuntimeError("the episode is over (truncated): call reset()")
+        sim = running(self.simulation)
         before = sim.state
         t0 = before.step
         dest = observe.destinations(np.asarray(action)[None], before.observers[None], self.options)[
