@@ -46,21 +46,23 @@ GRID_MIN_POINTS = 32
 CELL_MARGIN = 1e-6
 
 
+@inline
+def seen_nb(observers, x, y, r2):
+    """Whether the point (x, y) is within sqrt(``r2``) of some observer (the first one found)."""
+    for k in range(observers.shape[0]):
+        dx = observers[k, 0] - x
+        dy = observers[k, 1] - y
+        if dx * dx + dy * dy <= r2:
+            return True
+    return False
+
+
 @jit
 def covered_nb(observers, points, sensor_range, out):
     """Write into boolean ``out`` (M,) whether each point is within SR of an observer."""
     r2 = sensor_range * sensor_range
     for j in range(points.shape[0]):
-        px = points[j, 0]
-        py = points[j, 1]
-        hit = False
-        for k in range(observers.shape[0]):
-            dx = observers[k, 0] - px
-            dy = observers[k, 1] - py
-            if dx * dx + dy * dy <= r2:
-                hit = True
-                break
-        out[j] = hit
+        out[j] = seen_nb(observers, points[j, 0], points[j, 1], r2)
 
 
 @jit

@@ -18,6 +18,7 @@ passed vertex v from u to w, and that turn is counted.
 import numpy as np
 
 from ctograph._kernels import jit
+from ctograph._kernels.coverage import seen_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.state import NO_GOAL, RANDOM_WALK, Traffic
 
@@ -179,16 +180,7 @@ def observe_nb(graph, targets, observers, target_xy, sensor_range, step, traffic
     seen_step = traffic.seen_step
     r2 = sensor_range * sensor_range
     for j in range(prev.shape[0]):
-        x = target_xy[j, 0]
-        y = target_xy[j, 1]
-        seen = False
-        for k in range(observers.shape[0]):
-            dx = observers[k, 0] - x
-            dy = observers[k, 1] - y
-            if dx * dx + dy * dy <= r2:
-                seen = True
-                break
-        if not seen:
+        if not seen_nb(observers, target_xy[j, 0], target_xy[j, 1], r2):
             continue
         v = prev[j]
         # the graph has no loops, so a target still on its edge never has seen_next == prev
