@@ -14,10 +14,10 @@ from ctograph._kernels.score import (
     select_nb,
     select_np,
     select_workspace,
-    spread_nb,
     spreads_np,
     strided_first,
 )
+from ctograph._kernels.spread import spread_nb
 
 
 def _select_nb(cand, base, pts, w, first, counts, sr, ties, unit):

@@ -32,6 +32,10 @@ climbing rule (``hc``/``hch``). It is fast because of two exact bounds:
   keeps a tolerance far above rounding error, and a candidate that survives is
   scored exactly, in the fixed order above.
 
+Ties (``hch``, ``hchp``) are compared by spread through
+:mod:`ctograph._kernels.spread`, which decides most comparisons from O(N)
+bounds and sums the O(N^2) pairwise distances only where they cannot decide.
+
 Neither bound changes a result; :func:`select_np` computes every score in full
 and must agree exactly (``tests/test_score.py``).
 
@@ -49,6 +53,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import jit
+from ctograph._kernels.spread import (
+    tie_choice,
+    tie_consider_nb,
+    tie_reset_nb,
+    tie_stats,
+    tie_workspace,
+)
 
 #: Relative safety margin of the reach classification (far above float64 rounding).
 MARGIN = 1e-8
@@ -62,8 +73,9 @@ class Baseline(NamedTuple):
     """What the candidate loop measures candidates against (scalars, passed by value)."""
 
     s0: float  #: the base configuration's score
-    spread0: float  #: its spread (sum of pairwise distances, field units; 0.0 without ties)
     total: float  #: summed weight of the points not *never* covered: the most any candidate scores
+    r2: float  #: SR * SR, squared field units
+    ties: bool  #: whether ties are broken by spread
 
 
 def select_workspace(n_observers, n_groups, n_points):
@@ -82,11 +94,32 @@ def select_workspace(n_observers, n_groups, n_points):
     n_points : int
         Rows of the point array (at least the last group's end).
     """
-    # reach, radii, sorting scratch; per target fixed sums; per unsure point key, x, y
-    n_float = 4 * n_observers + n_groups + 3 * n_points
-    # per row coverage; per unsure point row and list offset (+1)
-    n_int = 3 * n_points + 1
+    tie_f, tie_i = tie_workspace(n_observers)
+    # reach, radii, sorting scratch; per target fixed sums; per unsure point key, x, y;
+    # the spread tie-break's coefficients
+    n_float = 4 * n_observers + n_groups + 3 * n_points + tie_f
+    # per row coverage; per unsure point row and list offset (+1); the tie-break's counters
+    n_int = 3 * n_points + 1 + tie_i
     return n_float, n_int
+
+
+@jit
+def _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i):
+    """The tie-break's slices of the scratch (after the scorer's, see :func:`select_workspace`)."""
+    at_f = 4 * n_obs + n_groups + 3 * n_rows
+    at_i = 3 * n_rows + 1
+    size_f, size_i = tie_workspace(n_obs)
+    return work_f[at_f : at_f + size_f], work_i[at_i : at_i + size_i]
+
+
+def tie_counters(n_observers, n_groups, n_points, work_i):
+    """What the last :func:`select_nb` call on ``work_i`` did for its ties (``spread.STAT_NAMES``).
+
+    Counts, for the benchmarks: tied candidates compared, comparisons the O(N)
+    bounds decided, fast O(N^2) sums and exact fixed-order sums taken.
+    """
+    at = 3 * n_points + 1
+    return tie_stats(work_i[at : at + tie_workspace(n_observers)[1]])
 
 
 def strided_first(n_groups, stride):
@@ -141,35 +174,6 @@ def score_nb(config, points, weights, first, counts, sensor_range):
                     e += weights[p]
                     break
         total += e
-    return total
-
-
-@jit
-def spread_nb(config):
-    """Sum of the N(N-1)/2 pairwise distances of a configuration, pairs (k, l), k < l, in order.
-
-    The mean pairwise distance is this over N(N-1)/2; comparing sums between
-    configurations of the same N is comparing means.
-
-    Parameters
-    ----------
-    config : ndarray of shape (N, 2), float64
-        Points, field units.
-
-    Returns
-    -------
-    float
-        Field units; 0.0 for N = 1.
-    """
-    n = config.shape[0]
-    total = 0.0
-    for k in range(n):
-        xk = config[k, 0]
-        yk = config[k, 1]
-        for m in range(k + 1, n):
-            dx = xk - config[m, 0]
-            dy = yk - config[m, 1]
-            total += math.sqrt(dx * dx + dy * dy)
     return total
 
 
@@ -347,7 +351,7 @@ def _covered(candidate, x, y, near, begin, end, r2):
 
 
 @jit
-def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i):
+def _scan_unit(candidates, base, n_groups, n_rows, n_unsure, near, baseline, work_f, work_i):
     """Candidate loop when every weight is 1: scores are counts, exact in any order.
 
     The unsure points are visited likeliest-lost first, and a candidate stops
@@ -357,6 +361,8 @@ def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline,
     """
     s0 = baseline.s0
     total = baseline.total
+    r2 = baseline.r2
+    ties = baseline.ties
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
     at = 4 * n_obs + n_groups
@@ -366,8 +372,8 @@ def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline,
     best = s0
     choice = -1
     improved = False
-    spread_best = baseline.spread0
-    tie_choice = -1
+    reach = work_f[0:n_obs]
+    tie_f, tie_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     for i in range(n_cand):
         need_tie = ties and not improved
         floor = best - 0.5 if need_tie else best + 0.5
@@ -390,16 +396,13 @@ def _scan_unit(candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline,
             choice = i
             improved = True
         elif need_tie and acc == s0:
-            sp = spread_nb(cand)
-            if sp > spread_best:
-                spread_best = sp
-                tie_choice = i
-    return choice, best, tie_choice
+            tie_consider_nb(candidates, i, base, reach, tie_f, tie_i)
+    return choice, best, tie_choice(tie_i)
 
 
 @jit
 def _scan_weighted(
-    candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i
+    candidates, base, weights, first, counts, n_rows, n_unsure, near, baseline, work_f, work_i
 ):
     """Candidate loop for general weights.
 
@@ -413,6 +416,8 @@ def _scan_weighted(
     """
     s0 = baseline.s0
     total = baseline.total
+    r2 = baseline.r2
+    ties = baseline.ties
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
     n_groups = counts.shape[0]
@@ -427,8 +432,8 @@ def _scan_weighted(
     best = s0
     choice = -1
     improved = False
-    spread_best = baseline.spread0
-    tie_choice = -1
+    reach = work_f[0:n_obs]
+    tie_f, tie_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     for i in range(n_cand):
         need_tie = ties and not improved
         floor = best - tol
@@ -463,11 +468,8 @@ def _scan_weighted(
             choice = i
             improved = True
         elif need_tie and acc == s0:
-            sp = spread_nb(cand)
-            if sp > spread_best:
-                spread_best = sp
-                tie_choice = i
-    return choice, best, tie_choice
+            tie_consider_nb(candidates, i, base, reach, tie_f, tie_i)
+    return choice, best, tie_choice(tie_i)
 
 
 @jit
@@ -512,7 +514,10 @@ def select_nb(candidates, base, points, weights, first, counts, sensor_range, ti
     -----
     O(P N) to classify the points, O(U log U) to order the U unsure ones,
     then per candidate at most one distance test per (unsure point, reaching
-    observer) pair, usually far fewer. Memory: the O(N + M + P) scratch, and
+    observer) pair, usually far fewer. With ties, O(N^2) once if a candidate
+    ties, then O(N) per tied candidate, plus O(N^2) for each comparison the
+    bounds of ``_kernels.spread`` leave open. The last call's tie counts are
+    read with :func:`tie_counters`. Memory: the O(N + M + P) scratch, and
     one int32 per (unsure point, reaching observer) pair, allocated per call.
     Assumes valid input.
     """
@@ -522,24 +527,24 @@ def select_nb(candidates, base, points, weights, first, counts, sensor_range, ti
     n_unsure, n_pairs, total, s0 = _classify(
         candidates, base, points, weights, first, counts, sensor_range, work_f, work_i
     )
-    spread0 = spread_nb(base) if ties else 0.0
+    tie_reset_nb(_tie_scratch(base.shape[0], n_groups, n_rows, work_f, work_i)[1])
     if candidates.shape[0] == 0:
         return -1, s0, s0
     near = _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i)
-    baseline = Baseline(s0, spread0, total)
+    baseline = Baseline(s0, total, r2, ties)
     if unit:
-        choice, best, tie_choice = _scan_unit(
-            candidates, n_groups, n_rows, n_unsure, near, r2, ties, baseline, work_f, work_i
+        choice, best, tied = _scan_unit(
+            candidates, base, n_groups, n_rows, n_unsure, near, baseline, work_f, work_i
         )
     else:
-        choice, best, tie_choice = _scan_weighted(
-            candidates, weights, first, counts, n_rows, n_unsure, near, r2, ties, baseline,
+        choice, best, tied = _scan_weighted(
+            candidates, base, weights, first, counts, n_rows, n_unsure, near, baseline,
             work_f, work_i,
         )  # fmt: skip
     if choice >= 0:
         return choice, s0, best
-    if tie_choice >= 0:
-        return tie_choice, s0, s0
+    if tied >= 0:
+        return tied, s0, s0
     return -1, s0, s0
 
 
@@ -581,7 +586,7 @@ def scores_np(configs, points, weights, first, counts, sensor_range):
 
 
 def spreads_np(configs):
-    """Sums of pairwise distances of many configurations, NumPy reference of :func:`spread_nb`.
+    """Sums of pairwise distances of many configurations, reference of ``spread.spread_nb``.
 
     Parameters
     ----------
