@@ -35,7 +35,7 @@ def _select(cand, base, pts=FAR, sr=15.0):
     work_f = np.full(n_f, np.nan)
     work_i = np.full(n_i, -7, dtype=np.int64)
     got = select_nb(cand, base, points, w, first, counts, sr, True, True, work_f, work_i)
-    stats = tie_counters(base.shape[0], counts.shape[0], points.shape[0], work_i)
+    stats = tie_counters(work_i)
     return got, stats
 
 

@@ -98,28 +98,29 @@ def select_workspace(n_observers, n_groups, n_points):
     # reach, radii, sorting scratch; per target fixed sums; per unsure point key, x, y;
     # the spread tie-break's coefficients
     n_float = 4 * n_observers + n_groups + 3 * n_points + tie_f
-    # per row coverage; per unsure point row and list offset (+1); the tie-break's counters
-    n_int = 3 * n_points + 1 + tie_i
+    # the tie-break's counters; per row coverage; per unsure point row and list offset (+1)
+    n_int = tie_i + 3 * n_points + 1
     return n_float, n_int
 
 
 @jit
 def _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i):
-    """The tie-break's slices of the scratch (after the scorer's, see :func:`select_workspace`)."""
+    """Split the scratch: the tie-break's floats (after the scorer's), its ints (first).
+
+    Returns ``(tie_f, tie_i, scorer_i)``, the last being the scorer's ints.
+    """
     at_f = 4 * n_obs + n_groups + 3 * n_rows
-    at_i = 3 * n_rows + 1
     size_f, size_i = tie_workspace(n_obs)
-    return work_f[at_f : at_f + size_f], work_i[at_i : at_i + size_i]
+    return work_f[at_f : at_f + size_f], work_i[:size_i], work_i[size_i:]
 
 
-def tie_counters(n_observers, n_groups, n_points, work_i):
+def tie_counters(work_i):
     """What the last :func:`select_nb` call on ``work_i`` did for its ties (``spread.STAT_NAMES``).
 
     Counts, for the benchmarks: tied candidates compared, comparisons the O(N)
     bounds decided, fast O(N^2) sums and exact fixed-order sums taken.
     """
-    at = 3 * n_points + 1
-    return tie_stats(work_i[at : at + tie_workspace(n_observers)[1]])
+    return tie_stats(work_i[: tie_workspace(1)[1]])
 
 
 def strided_first(n_groups, stride):
@@ -365,6 +366,7 @@ def _scan_unit(candidates, base, n_groups, n_rows, n_unsure, near, baseline, wor
     ties = baseline.ties
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
+    tie_f, tie_i, work_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     at = 4 * n_obs + n_groups
     ux = work_f[at + n_rows : at + 2 * n_rows]
     uy = work_f[at + 2 * n_rows : at + 3 * n_rows]
@@ -373,7 +375,6 @@ def _scan_unit(candidates, base, n_groups, n_rows, n_unsure, near, baseline, wor
     choice = -1
     improved = False
     reach = work_f[0:n_obs]
-    tie_f, tie_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     for i in range(n_cand):
         need_tie = ties and not improved
         floor = best - 0.5 if need_tie else best + 0.5
@@ -421,6 +422,7 @@ def _scan_weighted(
     n_cand = candidates.shape[0]
     n_obs = candidates.shape[1]
     n_groups = counts.shape[0]
+    tie_f, tie_i, work_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     fixed = work_f[4 * n_obs : 4 * n_obs + n_groups]
     at = 4 * n_obs + n_groups
     ux = work_f[at + n_rows : at + 2 * n_rows]
@@ -433,7 +435,6 @@ def _scan_weighted(
     choice = -1
     improved = False
     reach = work_f[0:n_obs]
-    tie_f, tie_i = _tie_scratch(n_obs, n_groups, n_rows, work_f, work_i)
     for i in range(n_cand):
         need_tie = ties and not improved
         floor = best - tol
@@ -524,13 +525,14 @@ def select_nb(candidates, base, points, weights, first, counts, sensor_range, ti
     r2 = sensor_range * sensor_range
     n_groups = counts.shape[0]
     n_rows = points.shape[0]
+    _, tie_i, scorer_i = _tie_scratch(base.shape[0], n_groups, n_rows, work_f, work_i)
     n_unsure, n_pairs, total, s0 = _classify(
-        candidates, base, points, weights, first, counts, sensor_range, work_f, work_i
+        candidates, base, points, weights, first, counts, sensor_range, work_f, scorer_i
     )
-    tie_reset_nb(_tie_scratch(base.shape[0], n_groups, n_rows, work_f, work_i)[1])
+    tie_reset_nb(tie_i)
     if candidates.shape[0] == 0:
         return -1, s0, s0
-    near = _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i)
+    near = _pack(base, points, n_groups, n_unsure, n_pairs, work_f, scorer_i)
     baseline = Baseline(s0, total, r2, ties)
     if unit:
         choice, best, tied = _scan_unit(
