@@ -13,6 +13,11 @@ tie-break's share of an ``hch`` plan. Where the package has them
 calls are reported too: tied candidates, those decided by the O(N) bounds,
 fast and exact O(N^2) sums.
 
+``--sparse`` scales the field with N (``width = height = 150 sqrt(N / 12)``),
+so that the observers keep the base configuration's density: the regime where
+the sensor disks and the moves are small against the field, and the O(N)
+bounds decide almost every comparison.
+
 The script only uses what both sides have, so an older revision runs it too,
 for a before/after pair in alternating processes::
 
@@ -93,8 +98,11 @@ def replay(runs, repeats: int, variant=None) -> tuple[np.ndarray, dict]:
     return best, counts
 
 
-def point(n: int, steps: int, seeds: int, repeats: int) -> dict:
+def point(n: int, steps: int, seeds: int, repeats: int, sparse: bool = False) -> dict:
     s = Scenario(n_observers=n, n_steps=steps)
+    if sparse:
+        side = 150.0 * (n / 12) ** 0.5
+        s = s.replace(width=side, height=side)
     out = {}
     for name in CONTROLLERS:
         runs = _replay.record(s, ControllerSpec(name), range(seeds))
@@ -121,17 +129,19 @@ def main(argv=None) -> dict:
     p.add_argument("--seeds", type=int, default=1)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--source", default="", help="a checkout whose src/ is measured instead")
+    p.add_argument("--sparse", action="store_true", help="field scaled with N (constant density)")
     args = p.parse_args(argv)
     started, load_before = time.time(), _common.load()
     ns = [int(x) for x in args.ns.split(",")]
-    points = {n: point(n, args.steps, args.seeds, args.repeats) for n in ns}
+    points = {n: point(n, args.steps, args.seeds, args.repeats, args.sparse) for n in ns}
     fits = {}
     for name in CONTROLLERS:
         y = [points[n][name]["plan_us"] for n in ns]
         fits[name] = _common.fit_power(ns, y, tail=4)
     exponents = {k: round(v["exponent"], 2) for k, v in fits.items()}
     print("fitted exponents (upper 4 points):", exponents)
-    data = {"label": args.label, "source": _common.describe_source(args.source), "ns": ns,
+    source = _common.describe_source(args.source)
+    data = {"label": args.label, "sparse": args.sparse, "source": source, "ns": ns,
             "points": points, "fits": fits}  # fmt: skip
     _common.write(f"tiebreak-{args.label}", data, started, load_before)
     return data

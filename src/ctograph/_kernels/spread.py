@@ -16,7 +16,13 @@ decides most comparisons without it, and every one exactly:
    ``2 |D_kl|``. With the reaches ``rho_k >= |D_k|`` of every candidate
    known, these pair bounds fold into per-observer coefficients
    (:func:`tie_setup_nb`, O(N^2) once per call), so a candidate's interval
-   costs O(N). When a single observer k moved (``perturb = "single"``), the
+   costs O(N). The set-up is made at the call's third tie (the first
+   :data:`SETUP_AFTER` go straight to level 2), and only where the bounds can
+   decide: the moves small against the distances (:data:`SPARSE`), or one
+   observer moving at a time. Where observers are dense (many within a move
+   of each other) the bounds are too wide to decide, and every tie costs the
+   fast O(N^2) sum: the tie-break stays O(C N^2) there, about half the cost of
+   the fixed-order sum. When a single observer k moved (``perturb = "single"``), the
    spread is ``spread(B) - sum_l d(b_k, b_l) + sum_l d(c_k, b_l)`` exactly, up
    to rounding, also O(N).
 2. **Fast O(N^2) bounds.** The same sum in an order the compiler may
@@ -67,6 +73,12 @@ N_INTS = 8
 #: fast O(N^2) sums taken; exact fixed-order sums taken.
 STAT_NAMES = ("tied", "decided_by_bounds", "fast_sums", "exact_sums")
 _TIED, _BOUNDS, _FAST, _EXACT, _CHOICE, _LEVEL, _READY = 0, 1, 2, 3, 4, 5, 6
+#: The first this many ties of a call go straight to the fast sums: the O(N^2) set-up of
+#: the O(N) bounds pays only when more follow.
+SETUP_AFTER = 2
+#: The O(N) bounds are set up when the mean reach times sqrt(N) is below this times the mean
+#: pairwise distance (:func:`_bounds_can_decide`); else the call uses the fast sums alone.
+SPARSE = 1.0
 #: Levels of knowledge of a spread: O(N) bounds, fast bounds, the fixed-order sum.
 LEVEL_BOUNDS, LEVEL_FAST, LEVEL_EXACT = 1, 2, 3
 
@@ -100,9 +112,13 @@ def spread_nb(config):
     return total
 
 
-# Reassociation lets the compiler vectorise the sum; the result is only ever used with the
-# rounding bound of an arbitrary order of summation (sqrt stays correctly rounded).
-@njit(**{**JIT_OPTIONS, "fastmath": {"reassoc", "nsz", "contract"}})
+#: For the sums whose results are only ever used with the rounding bound of an arbitrary
+#: order of summation: reassociation lets the compiler vectorise them (sqrt and division
+#: stay correctly rounded; fused multiply-adds are more accurate, not less).
+any_order = njit(**{**JIT_OPTIONS, "fastmath": {"reassoc", "nsz", "contract"}})
+
+
+@any_order
 def spread_any_order_nb(xs, ys):
     """:func:`spread_nb` of the points ``(xs[k], ys[k])`` summed in any order.
 
@@ -145,7 +161,7 @@ def tie_reset_nb(tie_i):
     tie_i[_LEVEL] = LEVEL_EXACT
 
 
-@jit
+@any_order
 def tie_setup_nb(base, reach, tie_f):
     """The per-call coefficients of the O(N) bounds, O(N^2).
 
@@ -168,36 +184,44 @@ def tie_setup_nb(base, reach, tie_f):
     h = tie_f[2 * n : 3 * n]
     t = tie_f[3 * n : 4 * n]
     row = tie_f[4 * n : 5 * n]
+    xs = tie_f[5 * n : 6 * n]
+    ys = tie_f[6 * n : 7 * n]
     for k in range(n):
-        gx[k] = 0.0
-        gy[k] = 0.0
-        h[k] = 0.0
-        t[k] = 0.0
-        row[k] = 0.0
+        xs[k] = base[k, 0]
+        ys[k] = base[k, 1]
+    grow = 1.0 + INFLATE
+    shrink = 1.0 - INFLATE
+    # Every pair twice, once per row, into per-row scalars: twice the work of one pass over
+    # the pairs, but without scattered writes the loop vectorises (about 1.5 times faster).
     for k in range(n):
-        rk = reach[k] * (1.0 + INFLATE)
-        for m in range(k + 1, n):
-            dx = base[k, 0] - base[m, 0]
-            dy = base[k, 1] - base[m, 1]
+        xk = xs[k]
+        yk = ys[k]
+        rk = reach[k] * grow
+        sum_x = 0.0
+        sum_y = 0.0
+        sum_h = 0.0
+        sum_t = 0.0
+        sum_d = 0.0
+        for m in range(n):
+            dx = xk - xs[m]
+            dy = yk - ys[m]
             d = math.sqrt(dx * dx + dy * dy)
-            row[k] += d
-            row[m] += d
-            if d > 0.0:  # a coincident pair has no gradient; 0 is a subgradient there
-                ux = dx / d
-                uy = dy / d
-                gx[k] += ux
-                gy[k] += uy
-                gx[m] -= ux
-                gy[m] -= uy
-            rm = reach[m] * (1.0 + INFLATE)
+            # a coincident pair (and k itself) has no gradient; 0 is a subgradient there
+            inv = 1.0 / d if d > 0.0 else 0.0
+            sum_x += dx * inv
+            sum_y += dy * inv
+            sum_d += d
+            rm = reach[m] * grow
             span = rk + rm
-            gap = d * (1.0 - INFLATE) - span
-            if gap > 0.0 and (rk * rk + rm * rm) < 2.0 * span * gap:
-                h[k] += 1.0 / gap
-                h[m] += 1.0 / gap
-            else:
-                t[k] += 1.0
-                t[m] += 1.0
+            gap = d * shrink - span
+            quad = gap > 0.0 and (rk * rk + rm * rm) < 2.0 * span * gap
+            sum_h += 1.0 / gap if quad else 0.0
+            sum_t += 0.0 if quad else 1.0
+        gx[k] = sum_x
+        gy[k] = sum_y
+        h[k] = sum_h
+        t[k] = sum_t - 1.0  # k with itself: gap = -2 rho_k <= 0, counted as a triangle pair
+        row[k] = sum_d
 
 
 @jit
@@ -284,6 +308,29 @@ def _refine(cand, level, tie_f, tie_i):
 
 
 @jit
+def _bounds_can_decide(cand, base, reach, spread0):
+    """Whether the O(N) bounds are worth their O(N^2) set-up in this call (speed only).
+
+    The second-order remainder of a pair is about ``rho^2 / d``, and N^2 of them
+    add up, against a spread that varies between candidates by about
+    ``N^1.5 rho``: the bounds decide when ``rho sqrt(N)`` is small against the
+    mean distance ``d``, and always when one observer moves at a time.
+    """
+    n = base.shape[0]
+    moved = 0
+    mean_reach = 0.0
+    for k in range(n):
+        if cand[k, 0] != base[k, 0] or cand[k, 1] != base[k, 1]:
+            moved += 1
+        mean_reach += reach[k]
+    if moved <= 1:
+        return True
+    mean_reach /= n
+    mean_distance = spread0 / (0.5 * n * (n - 1.0))
+    return mean_reach * math.sqrt(n) < SPARSE * mean_distance
+
+
+@jit
 def tie_consider_nb(candidates, i, base, reach, tie_f, tie_i):
     """Candidate i ties with the base: make it the best so far if its spread is strictly larger.
 
@@ -312,18 +359,27 @@ def tie_consider_nb(candidates, i, base, reach, tie_f, tie_i):
         tie_f[at] = spread0
         tie_f[at + 1] = spread0
         tie_f[at + 2] = spread0
-        tie_setup_nb(base, reach, tie_f)
         tie_i[_READY] = 1
+    if tie_i[_READY] == 1 and tie_i[_TIED] >= SETUP_AFTER:
+        if _bounds_can_decide(candidates[i], base, reach, tie_f[at + 2]):
+            tie_setup_nb(base, reach, tie_f)
+            tie_i[_READY] = 2
+        else:
+            tie_i[_READY] = 3
     spread0 = tie_f[at + 2]
     tie_i[_TIED] += 1
     cand = candidates[i]
-    lo, hi = spread_bounds_nb(cand, base, spread0, tie_f)
-    level = LEVEL_EXACT if lo == hi else LEVEL_BOUNDS
+    cheap = tie_i[_READY] == 2
+    if cheap:
+        lo, hi = spread_bounds_nb(cand, base, spread0, tie_f)
+        level = LEVEL_EXACT if lo == hi else LEVEL_BOUNDS
+    else:
+        lo, hi, level = _refine(cand, LEVEL_BOUNDS, tie_f, tie_i)
     best = tie_i[_CHOICE]
     best_lo = tie_f[at]
     best_hi = tie_f[at + 1]
     best_level = tie_i[_LEVEL]
-    refined = False
+    refined = not cheap
     while True:
         if lo > best_hi:
             tie_i[_CHOICE] = i
