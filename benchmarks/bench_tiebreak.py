@@ -8,15 +8,17 @@ each call timed as this thread's CPU time; per call the fastest of
 the median over the calls. The same states are replayed once more with the
 tie-break off (``hch``'s parameters with the variant of ``hc``: the same
 candidates and points, scored without ties), so ``1 - hc / hch`` is the
-tie-break's share of an ``hch`` plan. Where the package has them
+tie-break's share of an ``hch`` plan (the spread comparisons, and the scoring
+that ties force: a candidate that can at best tie is no longer pruned). Where the package has them
 (``_kernels.score.tie_counters``), the counts of the tie-break's paths over all
 calls are reported too: tied candidates, those decided by the O(N) bounds,
 fast and exact O(N^2) sums.
 
-``--sparse`` scales the field with N (``width = height = 150 sqrt(N / 12)``),
-so that the observers keep the base configuration's density: the regime where
-the sensor disks and the moves are small against the field, and the O(N)
-bounds decide almost every comparison.
+``--perturb single`` moves one observer per candidate (``hch``'s option):
+the O(N) row update then decides the ties. ``--sparse`` scales the field with
+N (``width = height = 150 sqrt(N / 12)``), so that the observers keep the base
+configuration's density: the sensor disks and the moves stay small against
+the field.
 
 The script only uses what both sides have, so an older revision runs it too,
 for a before/after pair in alternating processes::
@@ -98,14 +100,14 @@ def replay(runs, repeats: int, variant=None) -> tuple[np.ndarray, dict]:
     return best, counts
 
 
-def point(n: int, steps: int, seeds: int, repeats: int, sparse: bool = False) -> dict:
+def point(n: int, steps: int, seeds: int, repeats: int, sparse: bool, perturb: str) -> dict:
     s = Scenario(n_observers=n, n_steps=steps)
     if sparse:
         side = 150.0 * (n / 12) ** 0.5
         s = s.replace(width=side, height=side)
     out = {}
     for name in CONTROLLERS:
-        runs = _replay.record(s, ControllerSpec(name), range(seeds))
+        runs = _replay.record(s, ControllerSpec(name, {"perturb": perturb}), range(seeds))
         ns, counts = replay(runs, repeats)
         d = {"plans": int(ns.size), "plan_us": float(np.median(ns)) / 1e3}
         if name == "hch":
@@ -130,10 +132,12 @@ def main(argv=None) -> dict:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--source", default="", help="a checkout whose src/ is measured instead")
     p.add_argument("--sparse", action="store_true", help="field scaled with N (constant density)")
+    p.add_argument("--perturb", default="joint", choices=["joint", "single"])
     args = p.parse_args(argv)
     started, load_before = time.time(), _common.load()
     ns = [int(x) for x in args.ns.split(",")]
-    points = {n: point(n, args.steps, args.seeds, args.repeats, args.sparse) for n in ns}
+    points = {n: point(n, args.steps, args.seeds, args.repeats, args.sparse, args.perturb)
+              for n in ns}  # fmt: skip
     fits = {}
     for name in CONTROLLERS:
         y = [points[n][name]["plan_us"] for n in ns]
@@ -141,8 +145,8 @@ def main(argv=None) -> dict:
     exponents = {k: round(v["exponent"], 2) for k, v in fits.items()}
     print("fitted exponents (upper 4 points):", exponents)
     source = _common.describe_source(args.source)
-    data = {"label": args.label, "sparse": args.sparse, "source": source, "ns": ns,
-            "points": points, "fits": fits}  # fmt: skip
+    data = {"label": args.label, "sparse": args.sparse, "perturb": args.perturb,
+            "source": source, "ns": ns, "points": points, "fits": fits}  # fmt: skip
     _common.write(f"tiebreak-{args.label}", data, started, load_before)
     return data
 

@@ -167,3 +167,30 @@ def test_bounds_decide_when_observers_are_far_apart_or_move_alone():
         assert got == select_np(cand, base, *FAR, 15.0, True)
         assert stats["tied"] == 100
         assert stats["decided_by_bounds"] >= 80
+
+
+def test_setup_coefficients_match_a_numpy_reference():
+    rng = np.random.default_rng(9)
+    for n, width in ((1, 10.0), (2, 10.0), (7, 150.0), (40, 150.0), (40, 3000.0)):
+        base = rng.uniform(0, width, (n, 2))
+        if n > 2:
+            base[2] = base[1]  # a coincident pair
+        reach = rng.uniform(0, 14, n)
+        tie_f = np.full(tie_workspace(n)[0], np.nan)
+        tie_setup_nb(base, reach, tie_f)
+        gx, gy, h, t, row = tie_f[: 5 * n].reshape(5, n)
+        diff = base[:, None] - base[None]  # (k, l, 2)
+        d = np.hypot(diff[..., 0], diff[..., 1])
+        unit = np.divide(diff, d[..., None], out=np.zeros_like(diff), where=d[..., None] > 0)
+        np.testing.assert_allclose(gx, unit[..., 0].sum(axis=1), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(gy, unit[..., 1].sum(axis=1), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(row, d.sum(axis=1), rtol=1e-12)
+        rho = reach * (1 + 1e-9)
+        span = rho[:, None] + rho[None]
+        gap = d * (1 - 1e-9) - span
+        quad = (gap > 0) & (rho[:, None] ** 2 + rho[None] ** 2 < 2 * span * gap)
+        np.fill_diagonal(quad, False)
+        off = ~np.eye(n, dtype=bool)
+        inv_gap = np.divide(1.0, gap, out=np.zeros_like(gap), where=quad)
+        np.testing.assert_allclose(h, inv_gap.sum(axis=1), rtol=1e-12)
+        assert np.array_equal(t, (off & ~quad).sum(axis=1).astype(float))
