@@ -12,6 +12,7 @@ from ctograph._kernels.score import (
     tie_counters,
 )
 from ctograph._kernels.spread import (
+    DIRECT,
     fast_bounds_nb,
     spread_bounds_nb,
     spread_nb,
@@ -108,7 +109,11 @@ def _adversarial(rng, n, c):
 
 
 @settings(max_examples=300, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), c=st.integers(0, 30))
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n=st.one_of(st.integers(1, 12), st.integers(DIRECT - 2, DIRECT + 16)),
+    c=st.integers(0, 30),
+)
 def test_adversarial_ties_are_chosen_as_the_reference_chooses(seed, n, c):
     rng = np.random.default_rng(seed)
     cand, base = _adversarial(rng, n, c)
@@ -121,7 +126,7 @@ def test_adversarial_ties_are_chosen_as_the_reference_chooses(seed, n, c):
 @settings(max_examples=200, deadline=None)
 @given(
     seed=st.integers(0, 2**32 - 1),
-    n=st.integers(1, 30),
+    n=st.one_of(st.integers(1, 12), st.integers(DIRECT - 2, 80)),
     width=st.sampled_from([40.0, 150.0, 3000.0]),
     mode=st.sampled_from(["joint", "single", "some"]),
 )
@@ -137,13 +142,15 @@ def test_random_ties_are_chosen_as_the_reference_chooses(seed, n, width, mode):
 def test_permutations_of_the_base_go_to_the_exact_sum():
     """Equal spreads but for the order of summation: only the fixed-order sum can tell."""
     rng = np.random.default_rng(7)
-    base = rng.uniform(0, 150, (9, 2))
-    cand = np.array([base[rng.permutation(9)] for _ in range(40)])
-    exact = np.array([spread_nb(c) for c in cand])
-    assert len(set(exact.tolist()) | {spread_nb(base)}) > 1  # they do differ at rounding level
-    got, stats = _select(cand, base)
-    assert got == select_np(cand, base, *FAR, 15.0, True)
-    assert stats["exact_sums"] > 0 and stats["fast_sums"] > 0
+    for n in (9, DIRECT + 8):
+        base = rng.uniform(0, 150, (n, 2))
+        cand = np.array([base[rng.permutation(n)] for _ in range(40)])
+        exact = np.array([spread_nb(c) for c in cand])
+        assert len(set(exact.tolist()) | {spread_nb(base)}) > 1  # they differ at rounding level
+        got, stats = _select(cand, base)
+        assert got == select_np(cand, base, *FAR, 15.0, True)
+        assert stats["exact_sums"] > 0
+        assert (stats["fast_sums"] > 0) == (n >= DIRECT)
 
 
 def test_one_and_two_observers():
@@ -151,7 +158,7 @@ def test_one_and_two_observers():
     cand = np.array([[[12.0, 10.0]], [[10.0, 10.0]]])
     got, stats = _select(cand, base)
     assert got == (-1, 0.0, 0.0) == select_np(cand, base, *FAR, 15.0, True)  # N = 1: spread 0
-    assert stats["exact_sums"] == 0
+    assert stats["tied"] == 2
     base = np.array([[10.0, 10.0], [10.0, 10.0]])  # coincident
     cand = np.array([[[10.0, 10.0], [10.0, 10.0]], [[9.0, 10.0], [11.0, 10.0]],
                      [[11.0, 10.0], [9.0, 10.0]], [[10.0, 13.0], [10.0, 10.0]]])  # fmt: skip

@@ -16,19 +16,25 @@ decides most comparisons without it, and every one exactly:
    ``2 |D_kl|``. With the reaches ``rho_k >= |D_k|`` of every candidate
    known, these pair bounds fold into per-observer coefficients
    (:func:`tie_setup_nb`, O(N^2) once per call), so a candidate's interval
-   costs O(N). The set-up is made at the call's third tie (the first
-   :data:`SETUP_AFTER` go straight to level 2), and only where the bounds can
-   decide: the moves small against the distances (:data:`SPARSE`), or one
-   observer moving at a time. Where observers are dense (many within a move
-   of each other) the bounds are too wide to decide, and every tie costs the
-   fast O(N^2) sum: the tie-break stays O(C N^2) there, about half the cost of
-   the fixed-order sum. When a single observer k moved (``perturb = "single"``), the
+   costs O(N). When a single observer k moved (``perturb = "single"``), the
    spread is ``spread(B) - sum_l d(b_k, b_l) + sum_l d(c_k, b_l)`` exactly, up
    to rounding, also O(N).
 2. **Fast O(N^2) bounds.** The same sum in an order the compiler may
    vectorise (:func:`spread_any_order_nb`), within the rounding bound of any
-   order of summation: about three times cheaper than the fixed order.
+   order of summation: about half the cost of the fixed order.
 3. **Exact.** :func:`spread_nb`, the fixed order.
+
+When each level is used (speed only, never the result):
+
+- below :data:`DIRECT` observers every tie takes level 3 at once, cheaper
+  there than the bookkeeping that would avoid it;
+- the set-up of level 1 is made at a call's third tie (the first
+  :data:`SETUP_AFTER` go to level 2), and only where the bounds can decide:
+  one observer moving at a time, or moves small against the mean distance
+  (:data:`SPARSE`). Where observers are dense (many within a move of each
+  other) the second-order remainder is wider than the differences between
+  candidates, so there every tie takes level 2: still O(C N^2), at about half
+  the cost.
 
 Each interval is widened by a bound on float64 rounding (a multiple
 :data:`SAFETY` of the textbook bound ``gamma_n = n u``, ``u = 2^-53``, on the
@@ -73,6 +79,8 @@ N_INTS = 8
 #: fast O(N^2) sums taken; exact fixed-order sums taken.
 STAT_NAMES = ("tied", "decided_by_bounds", "fast_sums", "exact_sums")
 _TIED, _BOUNDS, _FAST, _EXACT, _CHOICE, _LEVEL, _READY = 0, 1, 2, 3, 4, 5, 6
+#: Below this many observers every tie takes the fixed-order sum (a few hundred pairs).
+DIRECT = 32
 #: The first this many ties of a call go straight to the fast sums: the O(N^2) set-up of
 #: the O(N) bounds pays only when more follow.
 SETUP_AFTER = 2
@@ -360,6 +368,15 @@ def tie_consider_nb(candidates, i, base, reach, tie_f, tie_i):
         tie_f[at + 1] = spread0
         tie_f[at + 2] = spread0
         tie_i[_READY] = 1
+    if n < DIRECT:  # the fixed-order sum costs less than the bookkeeping that would avoid it
+        tie_i[_TIED] += 1
+        tie_i[_EXACT] += 1
+        sp = spread_nb(candidates[i])
+        if sp > tie_f[at]:  # the best so far is exact: every spread here is
+            tie_i[_CHOICE] = i
+            tie_f[at] = sp
+            tie_f[at + 1] = sp
+        return
     if tie_i[_READY] == 1 and tie_i[_TIED] >= SETUP_AFTER:
         if _bounds_can_decide(candidates[i], base, reach, tie_f[at + 2]):
             tie_setup_nb(base, reach, tie_f)
