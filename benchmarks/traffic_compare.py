@@ -58,6 +58,7 @@ from ctograph._kernels.prediction import (  # noqa: E402
     empty_predicted,
     predict_turns_nb,
 )
+from ctograph._kernels.state import TargetState  # noqa: E402
 from ctograph.runconfig import build_run  # noqa: E402
 from ctograph.world import World  # noqa: E402
 
@@ -118,30 +119,40 @@ def _truth_probability(pred, j, truth, max_paths):
 
 
 def prediction_quality(scenario: Scenario, seeds: range, every: int) -> dict:
+    """Prediction quality along ``greedy-predictive``/``learned`` runs (see the module docstring).
+
+    The run is not branched: the targets' future does not depend on the
+    observers, so each prediction waits in the run itself for the step it
+    predicts. Works for every motion, ``sumo`` included.
+    """
     spec = ControllerSpec("greedy-predictive", {"predictor": "learned"})
     limits = default_limits(MAX_PATHS)
-    out = {h: {p: {"hit": [], "covered": [], "loss": []} for p in PREDICTORS} for h in HORIZONS}
+    r2 = scenario.sensor_range**2
+    keys = ("hit", "covered", "loss", "near", "mass_near")
+    out = {h: {p: {k: [] for k in keys} for p in PREDICTORS} for h in HORIZONS}
     t_end = scenario.n_steps
     for seed in seeds:
         sim = Simulation(scenario, spec, seed)
         graph = sim.world.graph.csr
         sim.step(t_end // 4)
         while sim.t + every <= t_end:
-            snap = sim.snapshot()
-            state = snap.state
-            traffic = state.traffic
-            m = state.targets.n_targets
+            view = sim.state
+            m = view.targets.shape[0]
+            targets = TargetState(
+                view.target_prev.copy(), view.target_next.copy(), view.target_offset.copy(),
+                view.target_length.copy(), np.zeros(m, dtype=np.int64),
+            )  # fmt: skip
             preds = {}
             for h in HORIZONS:
                 if sim.t + h > t_end:
                     continue
                 for name in PREDICTORS:
-                    kind = effective_kind(KINDS[name], traffic)
+                    kind = effective_kind(KINDS[name], view.traffic)
                     pred = empty_predicted(m, MAX_PATHS)
                     distance = scenario.target_speed * h
                     predict_turns_nb(
-                        graph, state.targets, distance, scenario.u_turns, limits, pred, kind,
-                        traffic, 0,
+                        graph, targets, distance, scenario.u_turns, limits, pred, kind,
+                        view.traffic, 0,
                     )  # fmt: skip
                     preds[h, name] = pred
             done = 0
@@ -153,11 +164,16 @@ def prediction_quality(scenario: Scenario, seeds: range, every: int) -> dict:
                     truth = (v.target_prev[j], v.target_next[j], v.target_offset[j],
                              v.target_length[j])  # fmt: skip
                     for name in PREDICTORS:
-                        p, top = _truth_probability(preds[h, name], j, truth, MAX_PATHS)
+                        pred = preds[h, name]
+                        p, top = _truth_probability(pred, j, truth, MAX_PATHS)
+                        rows = slice(j * MAX_PATHS, j * MAX_PATHS + int(pred.count[j]))
+                        d2 = ((pred.xy[rows] - v.targets[j]) ** 2).sum(axis=1)
                         cell = out[h][name]
                         cell["hit"].append(top)
                         cell["covered"].append(p > 0.0)
                         cell["loss"].append(-np.log(max(p, FLOOR)))
+                        cell["near"].append(bool(d2[0] <= r2))
+                        cell["mass_near"].append(float(pred.prob[rows][d2 <= r2].sum()))
             sim.step(every - done)
     summary = {}
     for h, by in out.items():
@@ -170,6 +186,8 @@ def prediction_quality(scenario: Scenario, seeds: range, every: int) -> dict:
                 "hit": float(np.mean(cell["hit"])),
                 "covered": float(np.mean(cell["covered"])),
                 "log_loss": float(np.mean(cell["loss"])),
+                "near": float(np.mean(cell["near"])),
+                "mass_near": float(np.mean(cell["mass_near"])),
             }
     return summary
 
@@ -204,13 +222,15 @@ def markdown(results: dict) -> str:
                 if predictor == "learned" and f"{family}/oracle" not in rho:
                     lines.append(f"| {family}/oracle | = {family}/uniform (not run) | |")
             if res["prediction"]:
-                lines += ["", "| h (steps) | predictor | hit rate | coverage | log-loss | n |",
-                          "|---|---|---|---|---|---|"]  # fmt: skip
+                lines += ["", "| h (steps) | predictor | hit rate | coverage | log-loss "
+                          "| top within SR | mass within SR | n |",
+                          "|---|---|---|---|---|---|---|---|"]  # fmt: skip
             for h, by in res["prediction"].items():
                 for name, q in by.items():
+                    near = f"{q['near']:.3f} | {q['mass_near']:.3f}" if "near" in q else "- | -"
                     lines.append(
                         f"| {h} | {name} | {q['hit']:.3f} | {q['covered']:.3f} | "
-                        f"{q['log_loss']:.3f} | {q['n']:,} |"
+                        f"{q['log_loss']:.3f} | {near} | {q['n']:,} |"
                     )
             notes = []
             if motion in ORACLE_IS_UNIFORM:
@@ -218,10 +238,12 @@ def markdown(results: dict) -> str:
                     f"Under {motion} the oracle predicts as uniform (effective_kind): "
                     "its runs are the uniform ones."
                 )
-            if not res["prediction"]:
+            if "quality_run" in res:
+                q = res["quality_run"]
+                qload = ", ".join(f"{x:.2f}" for x in q["load_before"])
                 notes.append(
-                    "Prediction quality not measured: it branches the run with snapshot(), "
-                    f"which a {motion} run refuses."
+                    f"Prediction quality: {q['seeds']} seeds, `{q['command']}`; load average "
+                    f"before {qload}."
                 )
             lines += ["", *notes] if notes else []
             lines.append("")
@@ -263,6 +285,8 @@ def main() -> None:
                     help=f"comma-separated, of {', '.join(MOTIONS)}")  # fmt: skip
     ap.add_argument("--steps", type=int, default=None, help="n_steps (default: each world's)")
     ap.add_argument("--out", type=Path, default=_common.DOCS / "traffic-results.md")
+    ap.add_argument("--quality-only", action="store_true",
+                    help="measure the prediction quality only; keep the stored rho")  # fmt: skip
     args = ap.parse_args()
     motions = args.motions.split(",")
     if any(m not in MOTIONS for m in motions):
@@ -275,15 +299,19 @@ def main() -> None:
                 if args.steps is not None:
                     s = s.replace(n_steps=args.steps)
                 t0 = time.time()
-                oracle = motion not in ORACLE_IS_UNIFORM
-                rho = rho_table(s, range(args.seeds), PREDICTORS if oracle else PREDICTORS[:2])
-                quality = (
-                    {} if motion == "sumo"
-                    else prediction_quality(s, range(args.quality_seeds), args.every)
-                )  # fmt: skip
-                run = {"seeds": args.seeds, "n_steps": s.n_steps, "command": _common.command(),
-                       "load_before": load}  # fmt: skip
-                cell = {"rho": rho, "prediction": quality, "run": run}
+                quality = prediction_quality(s, range(args.quality_seeds), args.every)
+                quality_run = {"seeds": args.quality_seeds, "command": _common.command(),
+                               "load_before": load}  # fmt: skip
+                old = results.get(world, {}).get(motion)
+                if args.quality_only and old is not None:
+                    cell = {**old, "prediction": quality, "quality_run": quality_run}
+                else:
+                    oracle = motion not in ORACLE_IS_UNIFORM
+                    rho = rho_table(s, range(args.seeds), PREDICTORS if oracle else PREDICTORS[:2])
+                    run = {"seeds": args.seeds, "n_steps": s.n_steps,
+                           "command": _common.command(), "load_before": load}  # fmt: skip
+                    cell = {"rho": rho, "prediction": quality, "run": run,
+                            "quality_run": quality_run}  # fmt: skip
                 results.setdefault(world, {})[motion] = cell
                 print(f"{world} {motion}: {time.time() - t0:.1f} s", flush=True)
     ordered = {w: {m: by[m] for m in MOTIONS if m in by} for w, by in results.items()}
