@@ -289,3 +289,85 @@ def test_sweep_with_two_workers_gives_the_runs_of_one(tmp_path, capsys):
         rho[jobs] = runs.set_index("run_key")["rho"].sort_index()
     capsys.readouterr()
     assert len(rho[1]) == 4 and rho[1].equals(rho[2])
+
+
+#: Two-way roads A-B-C (turning round at the dead ends) and a one-way street B -> D with no
+#: way back: a trap that a vehicle sent there could never leave.
+ONE_WAY = """<?xml version="1.0" encoding="UTF-8"?>
+<net version="1.20">
+    <location netOffset="0.00,0.00" convBoundary="0.00,0.00,200.00,100.00"
+              origBoundary="0.00,0.00,200.00,100.00" projParameter="!"/>
+    <edge id="ab" from="A" to="B" priority="1">
+        <lane id="ab_0" index="0" speed="13.89" length="100.00" shape="0.00,0.00 100.00,0.00"/>
+    </edge>
+    <edge id="ba" from="B" to="A" priority="1">
+        <lane id="ba_0" index="0" speed="13.89" length="100.00" shape="100.00,0.00 0.00,0.00"/>
+    </edge>
+    <edge id="bc" from="B" to="C" priority="1">
+        <lane id="bc_0" index="0" speed="13.89" length="100.00" shape="100.00,0.00 200.00,0.00"/>
+    </edge>
+    <edge id="bd" from="B" to="D" priority="1">
+        <lane id="bd_0" index="0" speed="13.89" length="100.00" shape="100.00,0.00 100.00,100.00"/>
+    </edge>
+    <edge id="cb" from="C" to="B" priority="1">
+        <lane id="cb_0" index="0" speed="13.89" length="100.00" shape="200.00,0.00 100.00,0.00"/>
+    </edge>
+    <junction id="A" type="dead_end" x="0.00" y="0.00" incLanes="ba_0" intLanes=""
+              shape="0.00,0.00"/>
+    <junction id="B" type="priority" x="100.00" y="0.00" incLanes="ab_0 cb_0" intLanes=""
+              shape="100.00,0.00"/>
+    <junction id="C" type="dead_end" x="200.00" y="0.00" incLanes="bc_0" intLanes=""
+              shape="200.00,0.00"/>
+    <junction id="D" type="dead_end" x="100.00" y="100.00" incLanes="bd_0" intLanes=""
+              shape="100.00,100.00"/>
+    <connection from="ab" to="bc" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="ab" to="bd" fromLane="0" toLane="0" dir="l" state="M"/>
+    <connection from="cb" to="ba" fromLane="0" toLane="0" dir="s" state="M"/>
+    <connection from="cb" to="bd" fromLane="0" toLane="0" dir="r" state="M"/>
+    <connection from="ba" to="ab" fromLane="0" toLane="0" dir="t" state="M"/>
+    <connection from="bc" to="cb" fromLane="0" toLane="0" dir="t" state="M"/>
+</net>
+"""
+
+
+def test_vehicles_depart_and_are_sent_only_where_they_can_come_back_from(tmp_path):
+    path = tmp_path / "one-way.net.xml"
+    path.write_text(ONE_WAY)
+    lanes = LaneMap(path, load(path))
+    assert set(lanes.edge_ids) == {"ab", "ba", "bc", "bd", "cb"}
+    routable = {lanes.edge_ids[k] for k in lanes.routable}
+    assert routable == {"ab", "ba", "bc", "cb"}
+    assert list(lanes.routable) == sorted(lanes.routable)
+
+
+@needs_libsumo
+def test_a_fleet_on_a_net_with_a_one_way_trap_never_drives_into_it(tmp_path):
+    import subprocess
+
+    import sumo
+
+    from ctograph import Simulation
+
+    (tmp_path / "n.nod.xml").write_text(
+        '<nodes><node id="A" x="0" y="0"/><node id="B" x="100" y="0"/>'
+        '<node id="C" x="200" y="0"/><node id="D" x="100" y="100"/></nodes>'
+    )
+    two_way = "".join(
+        f'<edge id="{a}{b}" from="{a.upper()}" to="{b.upper()}" numLanes="1" speed="13.89"/>'
+        for a, b in ("ab", "ba", "bc", "cb", "bd")  # bd: one way, no road back from D
+    )
+    (tmp_path / "n.edg.xml").write_text(f"<edges>{two_way}</edges>")
+    path = tmp_path / "one-way.net.xml"
+    netconvert = str(Path(sumo.SUMO_HOME) / "bin" / "netconvert")
+    subprocess.run([netconvert, "-n", str(tmp_path / "n.nod.xml"), "-e",
+                    str(tmp_path / "n.edg.xml"), "-o", str(path), "--no-warnings"],
+                   check=True, capture_output=True)  # fmt: skip
+    s = _sumo_scenario(graph=str(path), n_targets=6, n_steps=300)
+    sim = Simulation(s, "hold", 0, record=True)
+    r = sim.run()
+    assert {sim.sumo_fleet.lanes.edge_ids[k] for k in sim.sumo_fleet.lanes.routable} == {
+        "ab", "ba", "bc", "cb",
+    }  # fmt: skip
+    trap = _node_vertex(sim.world.graph, path, "D")
+    assert not (r.target_edges == trap).any()
+    assert sim.sumo_fleet.reroutes > 0

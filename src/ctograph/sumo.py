@@ -38,7 +38,7 @@ from ctograph.constraints import ConfigError
 from ctograph.graph import RoadGraph
 from ctograph.targets import positions
 
-__all__ = ["LaneMap", "SumoFleet", "import_libsumo", "write_net"]
+__all__ = ["LaneMap", "SumoFleet", "import_libsumo", "osm_net", "write_net"]
 
 #: Distance (metres) within which a SUMO junction is the graph vertex at its place.
 MATCH_TOLERANCE = 1e-6
@@ -87,6 +87,13 @@ class LaneMap:
         Their lengths in SUMO (lane 0), metres.
     chain_length : ndarray of shape (K,), float64
         The lengths of their chains of graph edges, field units (metres).
+    routable : ndarray of shape (R,), int64
+        Indices into :attr:`edge_ids` of the edges of the largest strongly
+        connected part of the network for passenger cars (every edge of it can
+        be reached from every other, one-way streets respected), in order:
+        where vehicles depart and are sent. All K for a two-way network like
+        :func:`write_net`'s; a map from OpenStreetMap has one-way traps and
+        dead ends outside it.
     """
 
     def __init__(self, net_path, graph: RoadGraph):
@@ -125,6 +132,7 @@ class LaneMap:
             ptr.append(len(slots))
         self.edge_ids = tuple(ids)
         self.index = {e: k for k, e in enumerate(ids)}
+        self.routable = self._strongly_connected(net)
         self.lane_length = np.array(lane_len, dtype=np.float64)
         self.chain_length = np.array(chain_len, dtype=np.float64)
         self._ptr = np.array(ptr, dtype=np.int64)
@@ -135,6 +143,26 @@ class LaneMap:
         piece_chain = np.repeat(np.arange(len(ids)), np.diff(self._ptr))
         self._start = np.array(starts, dtype=np.float64)
         self._axis = self._base[piece_chain] + self._start
+
+    def _strongly_connected(self, net) -> np.ndarray:
+        """The largest strongly connected set of :attr:`edge_ids` (see ``routable``)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        k = len(self.edge_ids)
+        if k == 0:
+            return np.zeros(0, dtype=np.int64)
+        rows, cols = [], []
+        for a, name in enumerate(self.edge_ids):
+            for nxt in net.getEdge(name).getOutgoing():
+                b = self.index.get(nxt.getID())
+                if b is not None:
+                    rows.append(a)
+                    cols.append(b)
+        links = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(k, k))
+        _, label = connected_components(links, directed=True, connection="strong")
+        largest = np.bincount(label).argmax()
+        return np.flatnonzero(label == largest).astype(np.int64)
 
     @staticmethod
     def _match(node_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -263,8 +291,7 @@ class SumoFleet:
         sumo.vehicletype.setMaxSpeed(VEHICLE_TYPE, float(max_speed))
         sumo.vehicletype.setSpeedFactor(VEHICLE_TYPE, 1.0)
         sumo.vehicletype.setSpeedDeviation(VEHICLE_TYPE, 0.0)
-        n_edges = len(lanes.edge_ids)
-        origins = self._rng.integers(n_edges, size=self.n_vehicles)
+        origins = lanes.routable[self._rng.integers(lanes.routable.size, size=self.n_vehicles)]
         fractions = self._rng.random(self.n_vehicles)
         self._start_edge = origins.astype(np.int64)
         self._start_pos = fractions * lanes.lane_length[origins]
@@ -286,7 +313,7 @@ class SumoFleet:
         """A route from ``origin`` to a destination edge drawn from the fleet's stream."""
         lanes, sumo = self.lanes, self._sumo
         for _ in range(MAX_DRAWS):
-            goal = lanes.edge_ids[int(self._rng.integers(len(lanes.edge_ids)))]
+            goal = lanes.edge_ids[lanes.routable[int(self._rng.integers(lanes.routable.size))]]
             if goal == origin:
                 continue
             edges = list(sumo.simulation.findRoute(origin, goal, vType=VEHICLE_TYPE).edges)
@@ -429,20 +456,9 @@ def write_net(graph: RoadGraph, path, speed: float = 13.89) -> Path:
     Path
         ``path``, a ``.net.xml`` file.
     """
-    import shutil
-    import subprocess
     import tempfile
 
-    try:
-        import sumo
-
-        netconvert = str(Path(sumo.SUMO_HOME) / "bin" / "netconvert")
-    except ImportError:
-        netconvert = shutil.which("netconvert")
-    if netconvert is None:
-        raise ConfigError(
-            "writing a SUMO network needs netconvert (pip install 'ctograph[traffic]')"
-        )
+    netconvert = _netconvert()
     xy = graph.xy + np.asarray(graph.origin, dtype=np.float64)
     chains = _chains_of(graph)
     junctions = sorted({c[0] for c in chains} | {c[-1] for c in chains})
@@ -467,13 +483,93 @@ def write_net(graph: RoadGraph, path, speed: float = 13.89) -> Path:
                     f'speed="{float(speed)!r}" shape="{shape}"/>\n'
                 )
         edges.write_text("<edges>\n" + "".join(lines) + "</edges>\n")
-        done = subprocess.run(
+        _run_netconvert(
             [netconvert, "--node-files", str(nodes), "--edge-files", str(edges),
              "--output-file", str(path), "--tls.guess", "true", "--tls.guess.threshold", "40",
              "--offset.disable-normalization", "true", "--no-warnings", "true"],
-            capture_output=True, text=True,
+            path,
         )  # fmt: skip
+    return path
+
+
+#: netconvert's options for a map from OpenStreetMap (SUMO's own advice for OSM imports):
+#: car roads only, the OSM signals as traffic lights, junction clusters joined.
+OSM_OPTIONS = (
+    "--keep-edges.by-vclass", "passenger", "--remove-edges.isolated", "true",
+    "--geometry.remove", "true", "--roundabouts.guess", "true", "--ramps.guess", "true",
+    "--junctions.join", "true", "--tls.guess-signals", "true", "--tls.discard-simple", "true",
+    "--tls.join", "true", "--output.street-names", "true", "--no-warnings", "true",
+)  # fmt: skip
+
+
+def osm_net(source, path) -> Path:
+    """A SUMO network of an OpenStreetMap file, made by netconvert (extra ``[traffic]``).
+
+    Unlike :func:`write_net`, which turns a RoadGraph into one lane each way,
+    this keeps what the map says: one-way streets, lanes, speed limits
+    (``maxspeed``, else netconvert's defaults per road type) and the traffic
+    signals tagged in OSM (:data:`OSM_OPTIONS`). Load the result as the graph of
+    a ``sumo`` run (``graph = "city.net.xml"``): vehicles depart and are sent
+    only within its largest strongly connected part (``LaneMap.routable``).
+
+    Parameters
+    ----------
+    source : str or Path
+        An OSM XML file (``.osm``, ``.osm.gz``) or a PBF (``.osm.pbf``, read with
+        pyosmium and written as XML for netconvert).
+    path : str or Path
+        The ``.net.xml`` to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    import tempfile
+
+    source, path = Path(source), Path(path)
+    if not source.is_file():
+        raise ConfigError(f"osm_net: {str(source)!r} is not a file")
+    netconvert = _netconvert()
+    with tempfile.TemporaryDirectory() as tmp:
+        osm = source
+        if source.name.endswith(".pbf"):
+            try:
+                import osmium
+            except ImportError:
+                raise ConfigError(
+                    "reading an .osm.pbf needs pyosmium (pip install 'ctograph[roads]')"
+                ) from None
+            osm = Path(tmp) / "map.osm"
+            with osmium.SimpleWriter(str(osm)) as writer:
+                for obj in osmium.FileProcessor(str(source)):
+                    writer.add(obj)
+        _run_netconvert([netconvert, "--osm-files", str(osm), "--output-file", str(path),
+                         *OSM_OPTIONS], path)  # fmt: skip
+    return path
+
+
+def _netconvert() -> str:
+    """The path of SUMO's netconvert, or ConfigError naming the extra that provides it."""
+    import shutil
+
+    try:
+        import sumo
+
+        return str(Path(sumo.SUMO_HOME) / "bin" / "netconvert")
+    except ImportError:
+        found = shutil.which("netconvert")
+    if found is None:
+        raise ConfigError(
+            "writing a SUMO network needs netconvert (pip install 'ctograph[traffic]')"
+        )
+    return found
+
+
+def _run_netconvert(command: list[str], path: Path) -> None:
+    import subprocess
+
+    done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
         said = (done.stderr.strip().splitlines() or ["no message"])[-1]
         raise ConfigError(f"netconvert could not write {str(path)!r}: {said}")
-    return path
