@@ -43,7 +43,11 @@ keys, and the same ``rho`` for each key (exactly).
 Usage::
 
     python benchmarks/bench_cluster.py [--runs 20000] [--steps 100] [--controller kmeans]
-        [--rounds 2] [--chunk-size N]
+        [--rounds 2] [--chunk-size N] [--worker-config quiet|default]
+
+The cluster's workers get ``QUIET_WORKERS`` by default (``--worker-config
+default``: Dask's own settings); ``bench_dask_worker.py`` measures what each
+setting costs on one worker.
 """
 
 from __future__ import annotations
@@ -182,6 +186,20 @@ def task_compute(stream: list[dict]) -> tuple[int, float, float]:
     return len(keys), compute, other
 
 
+#: Dask settings for workers that only run sweep chunks. By default a worker samples its
+#: threads' stacks every 10 ms for the dashboard's profile and wakes its event loop every
+#: 20 ms; each wake-up takes the GIL from the thread running the runs. On one worker
+#: (bench_dask_worker.py, 500 kmeans runs a task, median process CPU over the same chunk
+#: run in-process, two runs at load 5-6): Dask's defaults +17 % and +32 %, the profiler
+#: off +8 % and +16 %, all of these +7 % and +0 %.
+QUIET_WORKERS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
 def read_rho(store: Path) -> dict[str, float]:
     import pandas as pd
 
@@ -202,6 +220,10 @@ def bench(args) -> dict:
     warm.write_text(sweep_text(4, args.steps, args.controller))
     run_child(warm, tmp / "warm", "local", "", None)
 
+    import dask
+
+    if args.worker_config == "quiet":
+        dask.config.set(QUIET_WORKERS)  # the nannies hand it to the worker processes
     cluster = LocalCluster(n_workers=WORKERS, threads_per_worker=1, processes=True,
                            dashboard_address=":0")  # fmt: skip
     client = Client(cluster)
@@ -301,6 +323,7 @@ def bench(args) -> dict:
         "workers": WORKERS,
         "threads_per_worker": 1,
         "chunk_size": args.chunk_size,
+        "worker_config": QUIET_WORKERS if args.worker_config == "quiet" else "dask's defaults",
         "tasks": n_tasks,
         "runs_per_task": args.runs / n_tasks,
         "compute_cpu_seconds": compute,
@@ -330,6 +353,9 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--chunk-size", type=int, default=None)
     ap.add_argument("--name", default="cluster")
+    ap.add_argument("--worker-config", choices=("default", "quiet"), default="quiet",
+                    help="Dask's defaults for the workers, or QUIET_WORKERS (no profiler, "
+                    "slower housekeeping)")  # fmt: skip
     args = ap.parse_args()
     started, load_before = time.time(), _common.load()
     data = bench(args)
