@@ -371,3 +371,40 @@ def test_a_fleet_on_a_net_with_a_one_way_trap_never_drives_into_it(tmp_path):
     trap = _node_vertex(sim.world.graph, path, "D")
     assert not (r.target_edges == trap).any()
     assert sim.sumo_fleet.reroutes > 0
+
+
+def test_a_sumo_run_key_holds_the_sumo_version(monkeypatch):
+    import importlib.metadata
+
+    from ctograph import ControllerSpec
+    from ctograph.experiments.sweep import run_key
+
+    real = importlib.metadata.version
+
+    def fake(name, release):
+        return release if name == "libsumo" else real(name)
+
+    spec, s = ControllerSpec("kmeans"), _sumo_scenario()
+    monkeypatch.setattr(importlib.metadata, "version", lambda n: fake(n, "1.20.0"))
+    older = run_key(s, spec, 0)
+    monkeypatch.setattr(importlib.metadata, "version", lambda n: fake(n, "1.28.0"))
+    assert run_key(s, spec, 0) != older
+    # other motions do not depend on it
+    walk = _sumo_scenario(target_motion="random-walk")
+    newer = run_key(walk, spec, 0)
+    monkeypatch.setattr(importlib.metadata, "version", lambda n: fake(n, "1.20.0"))
+    assert run_key(walk, spec, 0) == newer
+
+
+def test_a_sumo_run_key_without_libsumo_names_the_extra(monkeypatch):
+    import importlib.metadata
+
+    from ctograph import ControllerSpec
+    from ctograph.experiments.sweep import run_key
+
+    def missing(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", missing)
+    with pytest.raises(ConfigError, match=r"ctograph\[traffic\]"):
+        run_key(_sumo_scenario(), ControllerSpec("kmeans"), 0)

@@ -118,9 +118,23 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     controller's name (``algorithm``) and parameters. The same world,
     controller and seed give the same key in every process and on every
     machine; any change of a field, of a map file's content, a controller
-    parameter or the seed gives another key.
+    parameter or the seed gives another key. A ``sumo`` run's key holds the
+    installed libsumo's version too: SUMO's car following and routing change
+    between its versions, so a stored run is not reused under another.
     """
     return _keyer(scenario, controller)(seed)
+
+
+def sumo_version() -> str:
+    """The installed libsumo's version, part of the run key of a ``sumo`` run."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("libsumo")
+    except PackageNotFoundError:
+        raise ConfigError(
+            "target_motion='sumo' needs libsumo (pip install 'ctograph[traffic]')"
+        ) from None
 
 
 def _keyer(scenario: Scenario, controller: ControllerSpec):
@@ -129,6 +143,8 @@ def _keyer(scenario: Scenario, controller: ControllerSpec):
     if params.get("predictor") == "uniform":  # added after 0.2: stored keys stay what they were
         del params["predictor"]
     d = {**scenario.identity(), "algorithm": controller.name, "params": params}
+    if scenario.target_motion == "sumo":  # SUMO's own models change between its versions
+        d["sumo"] = sumo_version()
     prefix = hashlib.sha256(
         (json.dumps(d, sort_keys=True, separators=(",", ":")) + "#seed=").encode("utf-8")
     )
