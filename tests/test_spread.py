@@ -13,6 +13,7 @@ from ctograph._kernels.score import (
 )
 from ctograph._kernels.spread import (
     DIRECT,
+    double_bounds_nb,
     fast_bounds_nb,
     spread_bounds_nb,
     spread_nb,
@@ -76,6 +77,8 @@ def test_bounds_hold_the_fixed_order_sum(seed, n, width, delta, mode, lattice):
         lo, hi = spread_bounds_nb(c, base, spread0, tie_f)
         assert lo <= exact <= hi
         lo, hi = fast_bounds_nb(c, tie_f)
+        assert lo <= exact <= hi
+        lo, hi = double_bounds_nb(c, tie_f)
         assert lo <= exact <= hi
 
 

@@ -19,22 +19,26 @@ decides most comparisons without it, and every one exactly:
    costs O(N). When a single observer k moved (``perturb = "single"``), the
    spread is ``spread(B) - sum_l d(b_k, b_l) + sum_l d(c_k, b_l)`` exactly, up
    to rounding, also O(N).
-2. **Fast O(N^2) bounds.** The same sum in an order the compiler may
-   vectorise (:func:`spread_any_order_nb`), within the rounding bound of any
-   order of summation: about half the cost of the fixed order.
-3. **Exact.** :func:`spread_nb`, the fixed order.
+2. **Fast O(N^2) bounds.** The same sum in float32, in an order the
+   compiler vectorises (:func:`spread_f32_nb`), with a bound on its error
+   (:func:`fast_bounds_nb`, about ``4 N 2^-24`` of the spread): about a
+   third of the cost of the fixed order.
+3. **Float64 bounds.** The float64 sum in any order
+   (:func:`spread_any_order_nb`), within the rounding bound of any order of
+   summation (about ``16 n 2^-53``): about half the cost of the fixed order.
+4. **Exact.** :func:`spread_nb`, the fixed order.
 
 When each level is used (speed only, never the result):
 
-- below :data:`DIRECT` observers every tie takes level 3 at once, cheaper
+- below :data:`DIRECT` observers every tie takes level 4 at once, cheaper
   there than the bookkeeping that would avoid it;
 - the set-up of level 1 is made at a call's third tie (the first
   :data:`SETUP_AFTER` go to level 2), and only where the bounds can decide:
   one observer moving at a time, or moves small against the mean distance
   (:data:`SPARSE`). Where observers are dense (many within a move of each
   other) the second-order remainder is wider than the differences between
-  candidates, so there every tie takes level 2: still O(C N^2), at about half
-  the cost.
+  candidates, so there every tie takes level 2: still O(C N^2), at about a
+  third of the cost.
 
 Each interval is widened by a bound on float64 rounding (a multiple
 :data:`SAFETY` of the textbook bound ``gamma_n = n u``, ``u = 2^-53``, on the
@@ -59,6 +63,13 @@ from ctograph._kernels import JIT_OPTIONS, jit
 
 #: Unit roundoff of float64.
 UNIT_ROUNDOFF = 2.0**-53
+#: Unit roundoff of float32 (the fast sums).
+UNIT_ROUNDOFF_F32 = 2.0**-24
+#: Multiple of the float32 sum's error bound kept as margin (its constants are rounded up
+#: already; the measured error stays below 1/1000 of the margin).
+SAFETY_F32 = 4.0
+#: Absolute margin per distance of the float32 sums: a square that underflows (|dx| < 1e-19).
+TINY_F32 = 1e-18
 #: Multiple of the rounding bounds kept as margin (they are first-order bounds; this
 #: covers their second-order terms and the constants of each operation many times over).
 SAFETY = 16.0
@@ -68,7 +79,7 @@ INFLATE = 1e-9
 TINY = 1e-150
 
 #: Floats of scratch per observer: gradient (2), remainder coefficients (2), row sums,
-#: the candidate's coordinates as two columns (2).
+#: the candidate's coordinates as two columns (2; in float32 for the fast sums).
 FLOATS_PER_OBSERVER = 7
 #: Floats of scratch besides: the best-so-far's interval, the base's spread.
 FLOATS_FIXED = 3
@@ -76,9 +87,9 @@ FLOATS_FIXED = 3
 N_INTS = 8
 #: Names of the counters left at the start of the int scratch by a call of the candidate
 #: loop: tied candidates compared; comparisons decided by the O(N) bounds alone;
-#: fast O(N^2) sums taken; exact fixed-order sums taken.
-STAT_NAMES = ("tied", "decided_by_bounds", "fast_sums", "exact_sums")
-_TIED, _BOUNDS, _FAST, _EXACT, _CHOICE, _LEVEL, _READY = 0, 1, 2, 3, 4, 5, 6
+#: float32 O(N^2) sums, float64 any-order sums and exact fixed-order sums taken.
+STAT_NAMES = ("tied", "decided_by_bounds", "fast_sums", "double_sums", "exact_sums")
+_TIED, _BOUNDS, _FAST, _DOUBLE, _EXACT, _CHOICE, _LEVEL, _READY = 0, 1, 2, 3, 4, 5, 6, 7
 #: Below this many observers every tie takes the fixed-order sum (a few hundred pairs).
 DIRECT = 32
 #: The first this many ties of a call go straight to the fast sums: the O(N^2) set-up of
@@ -87,8 +98,9 @@ SETUP_AFTER = 2
 #: The O(N) bounds are set up when the mean reach times sqrt(N) is below this times the mean
 #: pairwise distance (:func:`_bounds_can_decide`); else the call uses the fast sums alone.
 SPARSE = 1.0
-#: Levels of knowledge of a spread: O(N) bounds, fast bounds, the fixed-order sum.
-LEVEL_BOUNDS, LEVEL_FAST, LEVEL_EXACT = 1, 2, 3
+#: Levels of knowledge of a spread: O(N) bounds, float32 sum, float64 sum in any order,
+#: the fixed-order sum.
+LEVEL_BOUNDS, LEVEL_FAST, LEVEL_DOUBLE, LEVEL_EXACT = 1, 2, 3, 4
 
 
 @jit
@@ -150,6 +162,37 @@ def spread_any_order_nb(xs, ys):
             dx = xk - xs[m]
             dy = yk - ys[m]
             row += math.sqrt(dx * dx + dy * dy)
+        total += row
+    return total
+
+
+@any_order
+def spread_f32_nb(xs, ys):
+    """:func:`spread_nb` of the points ``(xs[k], ys[k])`` in float32, summed in any order.
+
+    Each row of distances is summed in float32 (the compiler vectorises it),
+    the rows in float64. :func:`fast_bounds_nb` gives the bound on its error.
+
+    Parameters
+    ----------
+    xs, ys : ndarray of shape (N,), float32
+        Coordinates, field units.
+
+    Returns
+    -------
+    float
+        Field units.
+    """
+    n = xs.shape[0]
+    total = 0.0
+    for k in range(n):
+        xk = xs[k]
+        yk = ys[k]
+        row = np.float32(0.0)
+        for m in range(k + 1, n):
+            dx = xk - xs[m]
+            dy = yk - ys[m]
+            row += np.sqrt(dx * dx + dy * dy)
         total += row
     return total
 
@@ -290,7 +333,36 @@ def spread_bounds_nb(cand, base, spread0, tie_f):
 
 @jit
 def fast_bounds_nb(cand, tie_f):
-    """An interval ``(lo, hi)`` that holds ``spread_nb(cand)``: the any-order sum and its bound."""
+    """An interval ``(lo, hi)`` that holds ``spread_nb(cand)``, from the float32 sum.
+
+    With ``u = 2^-24`` and A the largest coordinate: rounding the points to
+    float32 moves a difference by at most ``2 u A``, each distance's own
+    operations add ``3 u d``, a row's sum in any order ``N u`` of it, so the
+    float32 sum is within ``u (2.9 A n + (N + 3.1) S)`` of the exact one, S
+    the spread and n the number of pairs; the margin is :data:`SAFETY_F32`
+    times that (``(N + 8) v + 8 A n`` with v the sum), plus the fixed-order
+    sum's own rounding and an absolute term for squares that underflow.
+    """
+    n = cand.shape[0]
+    xs = tie_f[5 * n : 6 * n].view(np.float32)
+    ys = tie_f[6 * n : 7 * n].view(np.float32)
+    largest = 0.0
+    for k in range(n):
+        x = cand[k, 0]
+        y = cand[k, 1]
+        xs[k] = x
+        ys[k] = y
+        largest = max(largest, abs(x), abs(y))
+    v = spread_f32_nb(xs[:n], ys[:n])
+    n_pairs = 0.5 * n * (n - 1.0)
+    margin = SAFETY_F32 * UNIT_ROUNDOFF_F32 * ((n + 8.0) * v + 8.0 * largest * n_pairs)
+    margin += SAFETY * UNIT_ROUNDOFF * (n_pairs + 8.0) * v + n_pairs * TINY_F32
+    return v - margin, v + margin
+
+
+@jit
+def double_bounds_nb(cand, tie_f):
+    """An interval ``(lo, hi)`` that holds ``spread_nb(cand)``: the float64 any-order sum."""
     n = cand.shape[0]
     xs = tie_f[5 * n : 6 * n]
     ys = tie_f[6 * n : 7 * n]
@@ -310,6 +382,10 @@ def _refine(cand, level, tie_f, tie_i):
         tie_i[_FAST] += 1
         lo, hi = fast_bounds_nb(cand, tie_f)
         return lo, hi, LEVEL_FAST
+    if level == LEVEL_FAST:
+        tie_i[_DOUBLE] += 1
+        lo, hi = double_bounds_nb(cand, tie_f)
+        return lo, hi, LEVEL_DOUBLE
     tie_i[_EXACT] += 1
     v = spread_nb(cand)
     return v, v, LEVEL_EXACT
