@@ -2,7 +2,7 @@
 
 A :class:`RoadGraph` is undirected, connected, with straight edges whose
 length is their Euclidean length. Adjacency is kept in CSR form so that the
-compiled loops walk it without touching Python objects: the neighbours of
+compiled proper walk it without touching Python objects: the neighbours of
 vertex ``u`` are ``indices[indptr[u]:indptr[u + 1]]`` and the length of the
 edge to each of them is the matching entry of ``lengths``. Neighbours are
 sorted by vertex index, which fixes the meaning of "the k-th neighbour".
@@ -58,6 +58,12 @@ class RoadGraph:
     attribution : str
         Credit owed to the source data (e.g. "(c) OpenStreetMap contributors"),
         shown on figures.
+    speeds : ndarray of shape (2E,), float64, optional
+        The road speed of each CSR slot (the straight piece ``u -> indices[slot]``),
+        field units per second (m/s for a map kept in metres), > 0; ``None`` when
+        the source states none (:mod:`ctograph.roads.speeds`). Read by the
+        ``trips`` motion and the predictors when ``Scenario.road_speeds`` is
+        ``"map"`` (docs/traffic.md).
     """
 
     xy: np.ndarray
@@ -70,20 +76,36 @@ class RoadGraph:
     crs: str = ""
     origin: tuple[float, float] = (0.0, 0.0)
     attribution: str = ""
+    speeds: np.ndarray | None = None
 
     def __post_init__(self):
         for name, dtype in _ARRAYS.items():
             object.__setattr__(self, name, _frozen(getattr(self, name), dtype))
+        if self.speeds is not None:
+            speeds = _frozen(self.speeds, np.float64)
+            if speeds.shape != self.lengths.shape or not (np.isfinite(speeds) & (speeds > 0)).all():
+                raise GraphError(
+                    f"speeds: must be one finite speed > 0 per CSR slot, shape "
+                    f"{self.lengths.shape}; got shape {speeds.shape}"
+                )
+            object.__setattr__(self, "speeds", speeds)
 
     @functools.cached_property
     def digest(self) -> str:
-        """sha256 (hex) of the arrays that fix a world: coordinates and adjacency."""
+        """sha256 (hex) of the arrays that fix a world: coordinates, adjacency and, where the
+        graph has them, road speeds (a graph without speeds has the digest it always had)."""
         h = hashlib.sha256(b"ctograph.RoadGraph/1")
-        for name in ("xy", "indptr", "indices", "lengths"):
+        names = ("xy", "indptr", "indices", "lengths") + (("speeds",) if self.has_speeds else ())
+        for name in names:
             a = getattr(self, name)
             h.update(f"{name}{a.shape}".encode())
             h.update(a.tobytes())
         return h.hexdigest()
+
+    @property
+    def has_speeds(self) -> bool:
+        """Whether the graph states a speed per road (:attr:`speeds`)."""
+        return self.speeds is not None
 
     @functools.cached_property
     def csr(self) -> Graph:
@@ -154,10 +176,10 @@ def _frozen(a, dtype) -> np.ndarray:
     return out
 
 
-def from_edges(xy, edges, notes=(), **meta) -> RoadGraph:
+def from_edges(xy, edges, notes=(), speeds=None, **meta) -> RoadGraph:
     """Build a :class:`RoadGraph` from coordinates and an undirected edge list.
 
-    Duplicate edges and self-loops are removed. The caller guarantees that the
+    Duplicate edges and self-proper are removed. The caller guarantees that the
     graph is connected and that no edge has zero length.
 
     Parameters
@@ -168,20 +190,27 @@ def from_edges(xy, edges, notes=(), **meta) -> RoadGraph:
         Undirected edges, each once or more, in any orientation.
     notes : sequence of str
         :attr:`RoadGraph.notes`.
+    speeds : array_like of shape (E,), optional
+        Speed of each given edge (field units per second), the same both ways; of
+        repeated edges the first given counts.
     **meta
         ``extent``, ``crs``, ``origin``, ``attribution`` of :class:`RoadGraph`.
     """
     xy = np.array(xy, dtype=np.float64, order="C")
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     edges = np.sort(edges, axis=1)
-    edges = edges[edges[:, 0] != edges[:, 1]]
     n = xy.shape[0]
     # unique on scalar keys u * n + v: same (sorted) result as unique(axis=0), 5x faster
-    keys = np.unique(edges[:, 0] * n + edges[:, 1])
+    proper = edges[:, 0] != edges[:, 1]
+    keys, first = np.unique((edges[:, 0] * n + edges[:, 1])[proper], return_index=True)
     edges = np.column_stack([keys // n, keys % n])
     directed = np.concatenate([edges, edges[:, ::-1]])
     order = np.lexsort((directed[:, 1], directed[:, 0]))
     directed = directed[order]
+    slot_speeds = None
+    if speeds is not None:
+        per_edge = np.asarray(speeds, dtype=np.float64).reshape(-1)[proper][first]
+        slot_speeds = np.concatenate([per_edge, per_edge])[order]
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(directed[:, 0], minlength=n), out=indptr[1:])
     indices = np.ascontiguousarray(directed[:, 1])
@@ -194,6 +223,7 @@ def from_edges(xy, edges, notes=(), **meta) -> RoadGraph:
         lengths=np.ascontiguousarray(lengths),
         edges=np.ascontiguousarray(edges),
         notes=tuple(notes),
+        speeds=slot_speeds,
         **meta,
     )
 

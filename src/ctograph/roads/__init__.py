@@ -186,8 +186,13 @@ def load(source, fit: tuple[float, float] | None = None) -> RoadGraph:
     if isinstance(source, RoadGraph):
         if fit is None:
             return source
+        kph = None
+        if source.speeds is not None:  # per undirected edge, back in km/h of its field unit
+            slots = [source.slot(int(u), int(v)) for u, v in source.edges]
+            kph = source.speeds[slots] * 3.6
         source = Network(source.xy, source.edges, (None,) * source.n_edges,
-                         source.edge_lengths * float("nan"), source="RoadGraph")  # fmt: skip
+                         source.edge_lengths * float("nan"), source="RoadGraph", kph=kph,
+                         highway=("",) * source.n_edges)  # fmt: skip
     if isinstance(source, Network):
         return build(source, fit)
     if is_networkx(source):
@@ -196,9 +201,9 @@ def load(source, fit: tuple[float, float] | None = None) -> RoadGraph:
         raise GraphError(f"graph={source!r}: must be {allowed()}, a networkx graph or a RoadGraph")
     path = _resolve(source)
     digest = source_digest(path)
-    key = hashlib.sha256(f"{BUILDER_VERSION}|{kind_of(path)}|{digest}|{fit}".encode()).hexdigest()[
-        :32
-    ]
+    # "speeds": graphs cached before road speeds were kept lack them; a new key skips them
+    tag = f"{BUILDER_VERSION}|{kind_of(path)}|{digest}|{fit}|speeds"
+    key = hashlib.sha256(tag.encode()).hexdigest()[:32]
     graph = _MEMO.get(key) or cache.read_cached(key)
     if graph is None:
         graph = build(read_network(path), fit)

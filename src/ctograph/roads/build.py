@@ -15,7 +15,11 @@ In order (docs/model.md §1, "Road maps"):
 4. The largest connected component is kept (ties: the one holding the
    earliest node); vertices are the source's nodes in source order, then the
    inner points of the chains, road by road.
-5. Field: by default the graph keeps its real coordinates, shifted so that the
+5. Speeds: each piece of a chain has its road's speed, the source's or,
+   where it states none, filled in by :func:`ctograph.roads.speeds.fill_speeds`
+   (the mean of its class, else a default per class); a source that states
+   no speed gives a graph without speeds (``RoadGraph.speeds`` None).
+6. Field: by default the graph keeps its real coordinates, shifted so that the
    field is its bounding box plus a margin of :data:`MARGIN` times its larger
    side on every side. With ``fit=(width, height)`` it is scaled uniformly
    into that field instead (aspect kept, centred along the axis it does not
@@ -31,6 +35,7 @@ from scipy.sparse.csgraph import connected_components
 from ctograph.graph import GraphError, RoadGraph, from_edges
 from ctograph.roads.network import Network
 from ctograph.roads.projection import to_utm
+from ctograph.roads.speeds import KPH, fill_speeds
 
 __all__ = ["BUILDER_VERSION", "MARGIN", "MAX_SPAN", "MIN_SPAN", "build", "projected"]
 
@@ -96,7 +101,7 @@ def _polylines(net: Network, xy: np.ndarray, shapes: list):
             n_dup += 1
             continue
         seen.add(key)
-        out.append((u, v, pts, stated))
+        out.append((u, v, pts, stated, e))
     notes = []
     if n_zero:
         notes.append(f"dropped {n_zero} roads of zero length")
@@ -106,13 +111,15 @@ def _polylines(net: Network, xy: np.ndarray, shapes: list):
 
 
 def _chains(n_nodes: int, xy: np.ndarray, roads) -> tuple[np.ndarray, np.ndarray, int]:
-    """Vertex coordinates and straight pieces of the chains; how many were split."""
+    """Vertex coordinates, straight pieces of the chains, each piece's road (index into
+    the source's edges), and how many were split."""
     points = [xy]
     pieces = []
+    road_of = []
     next_id = n_nodes
     straight = set()
     n_split = 0
-    for u, v, pts, _ in roads:
+    for u, v, pts, _, e in roads:
         inner = pts[1:-1]
         if inner.shape[0] == 0 and (u, v) in straight:
             inner = 0.5 * (pts[:1] + pts[1:])
@@ -124,9 +131,11 @@ def _chains(n_nodes: int, xy: np.ndarray, roads) -> tuple[np.ndarray, np.ndarray
         points.append(inner)
         chain = np.concatenate([[u], ids, [v]])
         pieces.append(np.column_stack([chain[:-1], chain[1:]]))
+        road_of.append(np.full(chain.shape[0] - 1, e, dtype=np.int64))
     coords = np.concatenate(points)
     edges = np.concatenate(pieces) if pieces else np.empty((0, 2), dtype=np.int64)
-    return coords, edges.astype(np.int64), n_split
+    roads_of = np.concatenate(road_of) if road_of else np.empty(0, dtype=np.int64)
+    return coords, edges.astype(np.int64), roads_of, n_split
 
 
 def _largest_component(n: int, edges: np.ndarray) -> np.ndarray:
@@ -142,7 +151,10 @@ def _largest_component(n: int, edges: np.ndarray) -> np.ndarray:
 
 
 def _fit(xy: np.ndarray, width: float, height: float) -> np.ndarray:
-    """Scale uniformly into [0, width] x [0, height], centred; safe for any finite input."""
+    """Scale uniformly into [0, width] x [0, height], centred; safe for any finite input.
+
+    Returns the points and the scale (field units per source unit).
+    """
     half = xy * 0.5  # no overflow in the differences below, even near +-1.8e308
     lo = half.min(axis=0)
     shifted = half - lo  # exact for subnormal inputs
@@ -159,7 +171,8 @@ def _fit(xy: np.ndarray, width: float, height: float) -> np.ndarray:
     )
     out = unit * scale + (np.array([width, height]) - uspan * scale) / 2.0
     np.clip(out, (0.0, 0.0), (width, height), out=out)
-    return out
+    with np.errstate(over="ignore"):
+        return out, float(np.ldexp(scale, -int(exponent)) * 0.5)
 
 
 def build(net: Network, fit: tuple[float, float] | None = None) -> RoadGraph:
@@ -184,7 +197,7 @@ def build(net: Network, fit: tuple[float, float] | None = None) -> RoadGraph:
     notes += more
     if not roads:
         raise GraphError(f"{net.source} has no edge of positive length")
-    coords, edges, n_split = _chains(net.n_nodes, xy, roads)
+    coords, edges, road_of, n_split = _chains(net.n_nodes, xy, roads)
     if n_split:
         notes.append(f"kept {n_split} parallel straight roads, each split at its midpoint")
     n_inner = coords.shape[0] - net.n_nodes
@@ -200,7 +213,9 @@ def build(net: Network, fit: tuple[float, float] | None = None) -> RoadGraph:
     remap = np.full(coords.shape[0], -1, dtype=np.int64)
     remap[keep] = np.arange(keep.size)
     edges = remap[edges]
-    edges = edges[(edges >= 0).all(axis=1)]
+    kept = (edges >= 0).all(axis=1)
+    edges = edges[kept]
+    road_of = road_of[kept]
     pts = coords[keep]
     if n_inner:
         notes.append(f"curved roads: {n_inner} shape points became vertices")
@@ -229,7 +244,7 @@ def build(net: Network, fit: tuple[float, float] | None = None) -> RoadGraph:
         notes.append(f"field {field[0]:.6g} x {field[1]:.6g} m: the bounding box plus a margin")
     else:
         try:
-            pts = _fit(pts, *fit)
+            pts, scale = _fit(pts, *fit)
         except GraphError as exc:
             raise GraphError(f"{net.source}: {exc}") from None
         meta.update(extent=(float(fit[0]), float(fit[1])), crs="")
@@ -241,7 +256,17 @@ def build(net: Network, fit: tuple[float, float] | None = None) -> RoadGraph:
         )
     if fit is None:
         notes += _length_note(roads)
-    return from_edges(pts, edges, notes, attribution=net.attribution, **meta)
+        scale = 1.0
+    kph = None if net.kph is None else fill_speeds(net.kph, net.highway or ("",) * net.n_edges)
+    with np.errstate(over="ignore"):
+        speeds = None if kph is None else kph[road_of] * KPH * scale
+    if speeds is not None and not (np.isfinite(speeds) & (speeds > 0)).all():
+        notes.append("road speeds dropped: they do not fit in the field's units once scaled")
+        speeds = None
+    if speeds is not None:  # field units per second: metres, or scaled with the map
+        stated = np.isfinite(net.kph[road_of]).mean()
+        notes.append(f"road speeds: {100 * stated:.1f} % of the pieces stated by the source")
+    return from_edges(pts, edges, notes, speeds=speeds, attribution=net.attribution, **meta)
 
 
 def _length_note(roads) -> list[str]:
@@ -252,7 +277,7 @@ def _length_note(roads) -> list[str]:
     if source_total <= 0:
         return []
     total = 0.0
-    for (_, _, pts, _), has in zip(roads, ok, strict=True):
+    for (_, _, pts, _, _), has in zip(roads, ok, strict=True):
         if has:
             d = np.diff(pts, axis=0)
             total += float(np.hypot(d[:, 0], d[:, 1]).sum())

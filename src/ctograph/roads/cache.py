@@ -62,6 +62,7 @@ def read_cached(key: str) -> RoadGraph | None:
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {name: z[name] for name in _ARRAYS}
+            arrays["speeds"] = z["speeds"] if "speeds" in z.files else None
             meta = json.loads(str(z["meta"]))
         return RoadGraph(
             **arrays,
@@ -84,11 +85,12 @@ def write_cached(key: str, graph: RoadGraph) -> None:
         "origin": list(graph.origin),
         "attribution": graph.attribution,
     }
+    arrays = {n: getattr(graph, n) for n in _ARRAYS}
+    if graph.speeds is not None:
+        arrays["speeds"] = graph.speeds
     try:
         with atomic_path(_file(key)) as tmp:
             with open(tmp, "wb") as f:
-                np.savez(
-                    f, meta=np.array(json.dumps(meta)), **{n: getattr(graph, n) for n in _ARRAYS}
-                )
+                np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
     except OSError:
         pass

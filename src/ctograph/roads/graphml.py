@@ -156,7 +156,8 @@ def write_graphml(net: Network, path) -> Path:
     """Write ``net`` as GraphML (gzip-compressed if ``path`` ends in ``.gz``), atomically.
 
     Nodes carry ``x``/``y``, roads ``geometry`` (WKT, curved roads only) and
-    ``length`` (where stated); the graph carries ``crs`` and ``attribution``.
+    ``length``, ``highway`` and ``speed_kph`` (the speed the source states, km/h)
+    where stated; the graph carries ``crs`` and ``attribution``.
     Reading the file back gives the same Network.
     """
     path = Path(path)
@@ -169,6 +170,8 @@ def write_graphml(net: Network, path) -> Path:
         '<key id="y" for="node" attr.name="y" attr.type="double"/>',
         '<key id="geometry" for="edge" attr.name="geometry" attr.type="string"/>',
         '<key id="length" for="edge" attr.name="length" attr.type="double"/>',
+        '<key id="highway" for="edge" attr.name="highway" attr.type="string"/>',
+        '<key id="speed_kph" for="edge" attr.name="speed_kph" attr.type="double"/>',
         '<graph edgedefault="undirected">',
         f'<data key="crs">{html.escape(net.crs)}</data>',
         f'<data key="attribution">{html.escape(net.attribution)}</data>',
@@ -177,13 +180,20 @@ def write_graphml(net: Network, path) -> Path:
         lines.append(
             f'<node id="{i}"><data key="x">{_fmt(x)}</data><data key="y">{_fmt(y)}</data></node>'
         )
-    for (u, v), shape, length in zip(net.edges, net.shapes, net.lengths, strict=True):
+    highway = net.highway or ("",) * net.n_edges
+    kph = net.kph if net.kph is not None else np.full(net.n_edges, np.nan)
+    rows = zip(net.edges, net.shapes, net.lengths, highway, kph, strict=True)
+    for (u, v), shape, length, cls, speed in rows:
         data = ""
         if shape is not None and shape.shape[0] > 2:
             wkt = ", ".join(f"{_fmt(a)} {_fmt(b)}" for a, b in shape)
             data += f'<data key="geometry">LINESTRING ({wkt})</data>'
         if np.isfinite(length):
             data += f'<data key="length">{_fmt(length)}</data>'
+        if cls:
+            data += f'<data key="highway">{html.escape(cls)}</data>'
+        if np.isfinite(speed):
+            data += f'<data key="speed_kph">{_fmt(speed)}</data>'
         lines.append(f'<edge source="{u}" target="{v}">{data}</edge>')
     lines += ["</graph>", "</graphml>", ""]
     text = "\n".join(lines).encode("utf-8")

@@ -20,6 +20,7 @@ import numpy as np
 
 from ctograph.graph import GraphError
 from ctograph.roads.projection import is_geographic
+from ctograph.roads.speeds import parse_highway, parse_maxspeed
 
 __all__ = ["Network", "from_records", "parse_linestring"]
 
@@ -55,6 +56,11 @@ class Network:
         What the reader dropped or assumed.
     attribution : str
         Credit owed to the data, e.g. "(c) OpenStreetMap contributors".
+    kph : ndarray of shape (E,), float64, optional
+        The speed the source states for each road, km/h, NaN where none
+        (:mod:`ctograph.roads.speeds`); ``None``: the source states no speeds.
+    highway : tuple of str
+        Each road's ``highway`` class (``""`` where unknown); empty if no road has one.
     """
 
     xy: np.ndarray
@@ -66,6 +72,8 @@ class Network:
     source: str = "network"
     notes: tuple[str, ...] = field(default=())
     attribution: str = ""
+    kph: np.ndarray | None = None
+    highway: tuple[str, ...] = ()
 
     @property
     def n_nodes(self) -> int:
@@ -143,7 +151,9 @@ def from_records(
     attribute names a geographic system) or else ``lon``/``lat``
     (``longitude``/``latitude``). An edge's ``geometry`` (WKT text, a shapely
     LineString or a sequence of points) gives its shape, ``length`` its stated
-    length. Node ids must be distinct; an edge must name existing nodes.
+    length, ``speed_kph`` (osmnx's) or else ``maxspeed`` its speed (km/h;
+    :func:`~ctograph.roads.speeds.parse_maxspeed`), ``highway`` its class.
+    Node ids must be distinct; an edge must name existing nodes.
 
     Raises
     ------
@@ -174,7 +184,7 @@ def from_records(
     if not coords:
         raise GraphError(f"{source} has no nodes")
     xy = np.array(coords, dtype=np.float64)
-    pairs, shapes, lengths = [], [], []
+    pairs, shapes, lengths, kph, highway = [], [], [], [], []
     for a, b, data in edges:
         where = f"{source}: edge {a!r} - {b!r}"
         try:
@@ -188,6 +198,9 @@ def from_records(
         length = data.get("length")
         lengths.append(np.nan if length is None else _number(length, f"{where}: length"))
         pairs.append((u, v))
+        speed = _speed(data, where)
+        kph.append(speed)
+        highway.append(parse_highway(data.get("highway")))
     notes = ()
     if lonlat_used and not geographic:
         geographic = True
@@ -203,4 +216,17 @@ def from_records(
         source=source,
         notes=notes,
         attribution=str(graph_attrs.get("attribution", "") or ""),
+        kph=np.array(kph, dtype=np.float64) if any(np.isfinite(kph)) else None,
+        highway=tuple(highway) if any(highway) else (),
     )
+
+
+def _speed(data: dict, where: str) -> float:
+    """km/h an edge record states: ``speed_kph`` (a number), else ``maxspeed``; NaN if none."""
+    value = data.get("speed_kph")
+    if value is not None and str(value).strip() not in ("", "nan"):
+        x = _number(value, f"{where}: speed_kph")
+        if x <= 0:
+            raise GraphError(f"{where}: speed_kph={value!r} must be > 0")
+        return x
+    return parse_maxspeed(data.get("maxspeed"))

@@ -6,7 +6,10 @@ closed to motor vehicles or to the public (``access=private``/``no``) and
 not parking aisles, driveways or emergency accesses. A way is split at
 every node it shares with another kept way (the junctions) and at its
 ends; the nodes in between are its shape, so curved roads keep their
-length. pyosmium (``osmium``) comes with the ``roads`` extra.
+length. Each piece keeps its way's ``highway`` class and ``maxspeed``
+(:func:`ctograph.roads.speeds.parse_maxspeed`; missing ones are filled in by
+the builder, :func:`ctograph.roads.speeds.fill_speeds`). pyosmium
+(``osmium``) comes with the ``roads`` extra.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 
 from ctograph.graph import GraphError
 from ctograph.roads.network import Network
+from ctograph.roads.speeds import parse_maxspeed
 
 __all__ = ["ATTRIBUTION", "DRIVE", "read_osm"]
 
@@ -57,6 +61,7 @@ def read_osm(path) -> Network:
         ) from None
 
     ways: list[list[int]] = []
+    tags: list[tuple[str, float]] = []  # per way: highway class, stated km/h (NaN: none)
     where: dict[int, tuple[float, float]] = {}
 
     class Handler(osmium.SimpleHandler):
@@ -71,6 +76,7 @@ def read_osm(path) -> Network:
                 where[n.ref] = (n.location.lon, n.location.lat)
             if len(refs) >= 2:
                 ways.append(refs)
+                tags.append((w.tags.get("highway"), parse_maxspeed(w.tags.get("maxspeed"))))
 
     try:
         Handler().apply_file(str(path), locations=True)
@@ -88,8 +94,8 @@ def read_osm(path) -> Network:
     junctions = sorted(r for r, c in uses.items() if c > 1)
     index = {r: i for i, r in enumerate(junctions)}
     xy = np.array([where[r] for r in junctions], dtype=np.float64)
-    pairs, shapes = [], []
-    for refs in ways:
+    pairs, shapes, kph, highway = [], [], [], []
+    for refs, (cls, speed) in zip(ways, tags, strict=True):
         start = 0
         for k in range(1, len(refs)):
             if refs[k] in index:
@@ -100,6 +106,8 @@ def read_osm(path) -> Network:
                     if len(piece) > 2
                     else None
                 )
+                kph.append(speed)
+                highway.append(cls)
                 start = k
     return Network(
         xy=xy,
@@ -111,4 +119,6 @@ def read_osm(path) -> Network:
         source=source,
         notes=(f"read {len(ways)} drivable OpenStreetMap ways",),
         attribution=ATTRIBUTION,
+        kph=np.array(kph, dtype=np.float64) if np.isfinite(kph).any() else None,
+        highway=tuple(highway),
     )

@@ -4,8 +4,9 @@ SUMO nets are projected already (metres). Internal edges (inside junctions)
 and edges no passenger car may use are left out; an edge's shape is its
 polyline. The two directions of a street are two SUMO edges, usually with
 shapes drawn apart: for each pair of junctions the roads kept are as many as
-the busier direction has, with that direction's shapes. sumolib comes with
-the ``roads`` extra.
+the busier direction has, with that direction's shapes and speeds (an
+edge's speed is its fastest lane's, SUMO's ``speed``, in m/s). sumolib comes
+with the ``roads`` extra.
 """
 
 from __future__ import annotations
@@ -56,20 +57,23 @@ def read_sumo(path) -> Network:
             continue
         u, v = index[edge.getFromNode().getID()], index[edge.getToNode().getID()]
         shape = np.array([p[:2] for p in edge.getShape()], dtype=np.float64)
-        by_pair.setdefault((u, v), []).append(shape if shape.shape[0] > 2 else None)
-    pairs, shapes = [], []
+        by_pair.setdefault((u, v), []).append(
+            (shape if shape.shape[0] > 2 else None, 3.6 * max(float(lane.getSpeed()) for lane in edge.getLanes()))
+        )
+    pairs, shapes, kph = [], [], []
     for (u, v), forward in by_pair.items():
         backward = by_pair.get((v, u), [])
         if u > v and len(backward) >= len(forward):
             continue  # this pair is taken from the other direction
         if u < v and len(backward) > len(forward):
             continue
-        for shape in forward:
+        for shape, speed in forward:
             if shape is not None:
                 shape = shape.copy()
                 shape[0], shape[-1] = xy[u], xy[v]
             pairs.append((u, v))
             shapes.append(shape)
+            kph.append(speed if speed > 0 else np.nan)
     proj = str(getattr(net, "_location", {}).get("projParameter", "") or "")
     crs = proj if proj not in ("", "!") else ""
     return Network(
@@ -81,4 +85,6 @@ def read_sumo(path) -> Network:
         geographic=False,
         source=source,
         notes=(f"read {len(pairs)} roads of a SUMO network",),
+        kph=np.array(kph, dtype=np.float64) if np.isfinite(kph).any() else None,
+        highway=("",) * len(pairs),
     )
