@@ -226,8 +226,8 @@ def test_observing_matches_its_twin_and_counts_only_real_turns(seed, motion):
         else:
             advance_np(g, t, s.target_speed, True, key)
         xy = positions_np(g, t)
-        observe_nb(g.csr, t, observers, xy, s.sensor_range, step, tr)
-        observe_np(g, t, observers, xy, s.sensor_range, step, tr_np)
+        observe_nb(g.csr, t, observers, xy, s.sensor_range, step, tr, s.target_speed)
+        observe_np(g, t, observers, xy, s.sensor_range, step, tr_np, s.target_speed)
     assert np.array_equal(tr.counts, tr_np.counts)
     assert np.array_equal(tr.seen_step, tr_np.seen_step)
     # every count sits at a (vertex, arriving, leaving) triple of real neighbours
@@ -244,18 +244,18 @@ def test_learned_counts_a_turn_seen_on_both_sides():
     t = TargetState(np.array([0]), np.array([1]), np.array([0.9]), np.array([1.0]),
                     np.array([0]))  # fmt: skip
     obs = np.array([[1.0, 0.0]])
-    observe_nb(g.csr, t, obs, positions_np(g, t), 5.0, 1, tr)
+    observe_nb(g.csr, t, obs, positions_np(g, t), 5.0, 1, tr, 1.0)
     assert tr.counts.sum() == 0
     t = TargetState(np.array([1]), np.array([2]), np.array([0.1]), np.array([1.0]),
                     np.array([1]))  # fmt: skip
-    observe_nb(g.csr, t, obs, positions_np(g, t), 5.0, 2, tr)
+    observe_nb(g.csr, t, obs, positions_np(g, t), 5.0, 2, tr, 1.0)
     # vertex 1's row: neighbours (0, 2); arrived from 0 (rank 0), left to 2 (rank 1)
     assert tr.counts[tr.pair_ptr[1] + 0 * 2 + 1] == 1.0 and tr.counts.sum() == 1.0
     # not seen at the step before: nothing counted
     t2 = TargetState(np.array([2]), np.array([1]), np.array([0.1]), np.array([1.0]),
                      np.array([2]))  # fmt: skip
-    observe_nb(g.csr, t2, np.array([[100.0, 0.0]]), positions_np(g, t2), 5.0, 3, tr)
-    observe_nb(g.csr, t2, obs, positions_np(g, t2), 5.0, 5, tr)
+    observe_nb(g.csr, t2, np.array([[100.0, 0.0]]), positions_np(g, t2), 5.0, 3, tr, 1.0)
+    observe_nb(g.csr, t2, obs, positions_np(g, t2), 5.0, 5, tr, 1.0)
     assert tr.counts.sum() == 1.0
 
 

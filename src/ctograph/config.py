@@ -113,6 +113,9 @@ TRAFFIC_CONSTRAINTS = {
     "target_motion": (Options(("random-walk", "trips", "sumo")),
                       "how targets move: uniform turns, shortest-path trips, or the vehicles of "
                       "a SUMO simulation of a .net.xml graph, model §2"),
+    "road_speeds": (Options(("ignore", "map")),
+                    "the road map's speeds: ignore them (every road at target_speed), or drive "
+                    "trips at min(target_speed, the road's speed) and route by time, model §2"),
 }  # fmt: skip
 CONSTRAINTS.update(TRAFFIC_CONSTRAINTS)
 #: Fields that enter a run's key only when they differ from their default, so that the keys
@@ -169,9 +172,16 @@ class Scenario:
         sha256 of the graph's source (its file's bytes), filled in on
         validation; given (as in a stored sweep), it is trusted and the file
         is not read until a world is built.
-    target_motion : {"random-walk", "trips"}, default "random-walk"
-        How targets move (docs/traffic.md): uniform turns at every vertex, or
-        shortest-path trips to destinations drawn uniformly among the vertices.
+    target_motion : {"random-walk", "trips", "sumo"}, default "random-walk"
+        How targets move (docs/traffic.md): uniform turns at every vertex,
+        shortest-path trips to destinations drawn uniformly among the vertices, or
+        the vehicles of a SUMO simulation.
+    road_speeds : {"ignore", "map"}, default "ignore"
+        Whether the map's per-road speeds count (docs/traffic.md, model §2): with
+        ``"map"``, trips drive each road at min(RV, its speed) and route by travel
+        time, the ``oracle`` predictor knows the speeds and ``learned`` learns them.
+        Needs a graph with speeds, ``seconds_per_step`` and motion ``trips`` or
+        ``sumo``.
     """
 
     width: float = 150.0
@@ -199,6 +209,7 @@ class Scenario:
     graph_digest: str = ""
     # ---- real traffic (TRAFFIC_CONSTRAINTS) ----
     target_motion: str = "random-walk"
+    road_speeds: str = "ignore"
 
     def __post_init__(self):
         for name, (constraint, note) in CONSTRAINTS.items():
@@ -255,8 +266,43 @@ class Scenario:
         object.__setattr__(self, "graph_digest", roads.source_digest(graph))
         self._place(roads.load(graph, self._fit()), roads)
 
+    def _check_speeds(self) -> None:
+        """``road_speeds = "map"``: trips or sumo, seconds per step, a graph with speeds."""
+        if self.road_speeds != "map":
+            return
+        if self.target_motion == "random-walk":
+            raise ConfigError(
+                "road_speeds='map': needs target_motion 'trips' or 'sumo' (a random walk "
+                "drives every road at target_speed, model §2)"
+            )
+        if self.seconds_per_step <= 0:
+            raise ConfigError(
+                "road_speeds='map': needs seconds_per_step > 0 to turn the map's speeds (per "
+                "second) into distance per step"
+            )
+        if isinstance(self.graph, RoadGraph):
+            has = self.graph.has_speeds
+        elif self.graph == "delaunay":
+            has = False
+        else:
+            from ctograph import roads
+            from ctograph.graph import GraphError
+
+            try:  # loaded already by _check_graph (memoised), unless the digest was trusted
+                has = roads.load(self.graph, self._fit()).has_speeds
+            except GraphError:  # a trusted stored digest whose file is gone: World says so
+                return
+        if not has:
+            shown = self.graph if isinstance(self.graph, str) else "RoadGraph"
+            raise ConfigError(
+                f"road_speeds='map': graph={shown!r} states no road speeds (GraphML "
+                "speed_kph or maxspeed, OpenStreetMap maxspeed, SUMO lane speeds); use "
+                "road_speeds = 'ignore'"
+            )
+
     def _check_motion(self) -> None:
         """``sumo`` needs the SUMO network itself, kept in metres, and seconds per step."""
+        self._check_speeds()
         if self.target_motion != "sumo":
             return
         from ctograph import roads

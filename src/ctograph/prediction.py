@@ -61,6 +61,7 @@ from ctograph._kernels.prediction import (
 from ctograph._kernels.state import TRIPS, TargetState
 from ctograph.constraints import Interval, Options, check
 from ctograph.graph import RoadGraph
+from ctograph.traffic import slots_np
 
 __all__ = [
     "Limits",
@@ -330,6 +331,7 @@ class _Path:
     prob: float
     seq: int  # creation number: ties in probability go to the earlier path
     goal: int = 0  # the trip's destination (ORACLE)
+    pace: float = 1.0  # share of RV on this edge (timed predictions)
 
     def rank(self):
         return (-self.prob, self.seq)
@@ -366,8 +368,32 @@ def turn_weights_np(kind, traffic, indptr, indices, u, v, goal, u_turns):
     return [float(traffic.fresh[s]) for s in row], UNKNOWN_GOAL
 
 
+def is_timed_np(kind, traffic) -> bool:
+    """Twin of ``_kernels.prediction.is_timed``."""
+    if kind == ORACLE:
+        return traffic.pace.shape[0] > 0
+    if kind == LEARNED:
+        return traffic.pace_n.shape[0] > 0
+    return False
+
+
+def pace_of_np(kind, traffic, slot) -> float:
+    """Twin of ``_kernels.prediction.pace_of``."""
+    if kind == ORACLE:
+        return float(traffic.pace[slot])
+    w = traffic.pace_weight
+    return (w + traffic.pace_seen[slot]) / (w + traffic.pace_n[slot])
+
+
+def _moved(path: _Path, timed: bool) -> float:
+    """Time (as distance at RV) left after reaching the end of the path's edge."""
+    remaining = path.remaining - (path.length - path.offset) / path.pace
+    return max(remaining, 0.0) if timed else remaining
+
+
 def _enumerate(indptr, indices, lengths, root, u_turns, limits, kind, traffic):
     """Best-first search from ``root``; returns (leaves, anything left out, exact)."""
+    timed = kind != UNIFORM and is_timed_np(kind, traffic)
     max_paths, max_frontier, max_expansions = limits
     frontier = [(root.rank(), root)]  # a heap: best first
     seq = 1
@@ -378,7 +404,7 @@ def _enumerate(indptr, indices, lengths, root, u_turns, limits, kind, traffic):
     while frontier and len(leaves) < max_paths:
         _, path = heapq.heappop(frontier)
         if expansions >= max_expansions:  # over budget: follow first choices to a leaf
-            while path.offset + path.remaining >= path.length:
+            while path.offset + path.remaining * path.pace >= path.length:
                 goal = path.goal
                 if kind == UNIFORM:
                     slots = _choices(indptr, indices, path.prev, path.next, u_turns)
@@ -394,15 +420,17 @@ def _enumerate(indptr, indices, lengths, root, u_turns, limits, kind, traffic):
                 if choices > 1:
                     discarded = True
                     worst_discarded = max(worst_discarded, prob)
-                remaining = path.remaining - (path.length - path.offset)
+                remaining = _moved(path, timed)
+                pace = pace_of_np(kind, traffic, slot) if timed else 1.0
                 path = _Path(
-                    path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, -1, goal
-                )
-        if not path.offset + path.remaining >= path.length:
+                    path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, -1, goal,
+                    pace,
+                )  # fmt: skip
+        if not path.offset + path.remaining * path.pace >= path.length:
             leaves.append(path)  # it ends on this edge
             continue
         expansions += 1
-        remaining = path.remaining - (path.length - path.offset)
+        remaining = _moved(path, timed)
         if kind == UNIFORM:
             slots = _choices(indptr, indices, path.prev, path.next, u_turns)
             prob = path.prob / len(slots)
@@ -415,9 +443,11 @@ def _enumerate(indptr, indices, lengths, root, u_turns, limits, kind, traffic):
             start = indptr[path.next]
             weighted = [(start + k, path.prob * x) for k, x in enumerate(q) if x != 0.0]
         for slot, prob in weighted:
+            pace = pace_of_np(kind, traffic, slot) if timed else 1.0
             child = _Path(
-                path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, seq, goal
-            )
+                path.next, int(indices[slot]), lengths[slot], 0.0, remaining, prob, seq, goal,
+                pace,
+            )  # fmt: skip
             heapq.heappush(frontier, (child.rank(), child))
             seq += 1
             if len(frontier) > max_frontier:  # discard the last-ranked path
@@ -459,9 +489,13 @@ def predict_turns_np(graph, targets, distance, u_turns, limits, out, kind, traff
     max_paths = limits.max_paths
     for j in range(targets.prev.shape[0]):
         goal = int(traffic.goal[j0 + j]) if kind == ORACLE else 0
+        pace = 1.0
+        if kind != UNIFORM and is_timed_np(kind, traffic):
+            slot = slots_np(graph, targets.prev[j : j + 1], targets.next[j : j + 1])[0]
+            pace = pace_of_np(kind, traffic, slot)
         root = _Path(
             int(targets.prev[j]), int(targets.next[j]), targets.length[j], targets.offset[j],
-            distance, 1.0, 0, goal,
+            distance, 1.0, 0, goal, pace,
         )  # fmt: skip
         leaves, left_out, exact = _enumerate(
             indptr, indices, lengths, root, u_turns, limits, kind, traffic
@@ -474,7 +508,7 @@ def predict_turns_np(graph, targets, distance, u_turns, limits, out, kind, traff
             probs = [p / mass for p in probs] if mass > 0.0 else [1.0 / len(leaves)] * len(leaves)
         base = j * max_paths
         for k, (leaf, p) in enumerate(zip(leaves, probs, strict=True)):
-            s = leaf.offset + leaf.remaining
+            s = leaf.offset + leaf.remaining * leaf.pace
             f = s / leaf.length
             a, b = xy[leaf.prev], xy[leaf.next]
             out.xy[base + k] = (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f)

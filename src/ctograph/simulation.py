@@ -124,7 +124,10 @@ def _traffic_of(world: World, controller) -> Traffic:
         v = world.graph.n_vertices
         check_memory({"route table": 2 * route_bytes(v)}, f"the route table of {v:,} vertices")
         routes = world.routes
-    return build_traffic(s.target_motion, world.graph, s.n_targets, learn, routes)
+    return build_traffic(
+        s.target_motion, world.graph, s.n_targets, learn, routes, world.pace,
+        learn_speeds=s.road_speeds == "map",
+    )  # fmt: skip
 
 
 def _start_sumo(world: World, state: State):

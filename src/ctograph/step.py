@@ -34,7 +34,7 @@ def physics_np(state, graph, rules, branches_key) -> int:
     if tr.counts.shape[0] > 0:
         traffic.observe_np(
             graph, state.targets, state.observers, state.target_xy, rules.sensor_range,
-            int(state.clock[STEP]), tr,
+            int(state.clock[STEP]), tr, rules.target_speed,
         )  # fmt: skip
     return metric.count_np(state.observers, state.target_xy, rules.sensor_range)
 

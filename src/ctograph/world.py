@@ -88,11 +88,29 @@ class World:
         return cls(scenario, int(seed), g, observers, target_state, s)
 
     @cached_property
+    def pace(self) -> np.ndarray | None:
+        """Per CSR slot, the share of RV trips drive at (``Traffic.pace``, (2E,), read-only),
+        when ``road_speeds = "map"`` and the motion is ``trips``; else None."""
+        s = self.scenario
+        if s.road_speeds != "map" or s.target_motion != "trips":
+            return None
+        if not self.graph.has_speeds:
+            raise graphs.GraphError(
+                f"graph={s.graph!r}: road_speeds='map' but the graph states no road speeds"
+            )
+        from ctograph.traffic import slot_pace
+
+        pace = slot_pace(self.graph, s.seconds_per_step, s.target_speed)
+        pace.setflags(write=False)
+        return pace
+
+    @cached_property
     def routes(self) -> np.ndarray:
         """The graph's shortest-path table ``hop[d, v]`` (V, V) int32, built once per world
-        (:func:`ctograph.traffic.route_table`; read-only)."""
+        (:func:`ctograph.traffic.route_table`, by travel time where :attr:`pace` is set;
+        read-only)."""
         from ctograph.traffic import route_table
 
-        hop = route_table(self.graph)
+        hop = route_table(self.graph, self.pace)
         hop.setflags(write=False)
         return hop

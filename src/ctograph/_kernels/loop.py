@@ -69,7 +69,7 @@ def physics_nb(state, graph, rules, branches_key, counter):
     if traffic.counts.shape[0] > 0:  # the command learns the turns it sees
         observe_nb(
             graph, state.targets, state.observers, state.target_xy, rules.sensor_range,
-            state.clock[STEP], traffic,
+            state.clock[STEP], traffic, rules.target_speed,
         )  # fmt: skip
     return count_with_nb(counter, state.observers, state.target_xy, rules.sensor_range)
 

@@ -63,7 +63,7 @@ import numpy as np
 
 from ctograph._kernels import jit
 from ctograph._kernels.state import TRIPS, TargetState
-from ctograph._kernels.traffic import no_traffic_nb
+from ctograph._kernels.traffic import no_traffic_nb, slot_of_nb
 
 #: Default frontier capacity: ``max(MIN_FRONTIER, FRONTIER_PER_PATH * max_paths)``.
 FRONTIER_PER_PATH = 8
@@ -165,6 +165,28 @@ def turn_weights_nb(kind, traffic, indptr, indices, u, v, goal, u_turns, q):
     for k in range(degree):  # a fresh trip starts here
         q[k] = traffic.fresh[start + k]
     return UNKNOWN_GOAL
+
+
+@jit
+def is_timed(kind, traffic):
+    """Whether ``kind`` predicts with road speeds: ORACLE knowing ``Traffic.pace``, LEARNED
+    estimating them (``Traffic.pace_n``). Otherwise every road is driven at RV."""
+    if kind == ORACLE:
+        return traffic.pace.shape[0] > 0
+    if kind == LEARNED:
+        return traffic.pace_n.shape[0] > 0
+    return False
+
+
+@jit
+def pace_of(kind, traffic, slot):
+    """The pace (share of RV) a timed prediction of ``kind`` gives CSR ``slot``: the true
+    one (ORACLE), or the posterior mean ``(w + seen) / (w + n)`` of the prior pace 1 with
+    pseudo-count w = ``Traffic.pace_weight`` (LEARNED)."""
+    if kind == ORACLE:
+        return traffic.pace[slot]
+    w = traffic.pace_weight
+    return (w + traffic.pace_seen[slot]) / (w + traffic.pace_n[slot])
 
 
 @jit
@@ -341,7 +363,11 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         The M targets' edge states u -> v at offset s (``prev``, ``next``,
         ``offset``, ``length``; ``decisions`` is not read).
     distance : float
-        Distance every target travels, >= 0, field units (RV * h).
+        Distance every target travels, >= 0, field units (RV * h); on roads with
+        speeds (ORACLE with ``Traffic.pace``, LEARNED with ``Traffic.pace_n``) the
+        time budget of h steps, as distance at RV: on the edge of slot e a path
+        covers ``pace_e`` of it (:func:`pace_of`), the arithmetic of
+        ``_kernels.traffic.cross_trip_timed_nb``.
     u_turns : bool
         Whether a target may turn back at a vertex of degree > 1.
     limits : Limits
@@ -400,6 +426,8 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     n_prob = np.empty(max_frontier, dtype=np.float64)
     n_seq = np.empty(max_frontier, dtype=np.int64)
     n_goal = np.empty(max_frontier, dtype=np.int64)
+    n_pace = np.empty(max_frontier, dtype=np.float64)
+    timed = is_timed(kind, traffic)
     q = np.empty(0)
     if kind != UNIFORM:
         widest = 1
@@ -417,6 +445,9 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         n_prob[0] = 1.0
         n_seq[0] = 0
         n_goal[0] = traffic.goal[j0 + j] if kind == ORACLE else 0
+        n_pace[0] = 1.0
+        if timed:
+            n_pace[0] = pace_of(kind, traffic, slot_of_nb(graph, prev[j], nxt[j], length[j]))
         best[0] = 0
         at_best[0] = 0
         size = 1
@@ -443,9 +474,12 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
             remaining = n_rem[node]
             p = n_prob[node]
             goal = n_goal[node]
+            r = n_pace[node]  # 1.0 unless timed: then x * r and x / r are the distance code
             if expansions >= max_expansions:  # over budget: follow first choices to a leaf
-                while off + remaining >= edge_length:
-                    remaining -= edge_length - off
+                while off + remaining * r >= edge_length:
+                    remaining -= (edge_length - off) / r
+                    if timed and remaining < 0.0:
+                        remaining = 0.0
                     if kind == UNIFORM:
                         slot, choices = _first_choice(indptr, indices, u, v, u_turns)
                         p = p / choices
@@ -469,15 +503,19 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                     v = indices[slot]
                     edge_length = lengths[slot]
                     off = 0.0
-            if not off + remaining >= edge_length:  # it ends on this edge: a leaf
+                    if timed:
+                        r = pace_of(kind, traffic, slot)
+            if not off + remaining * r >= edge_length:  # it ends on this edge: a leaf
                 _write_point(
-                    xy, u, v, edge_length, off + remaining, p, base + count, out_xy, out_prob,
-                    out_prev, out_next, out_offset,
+                    xy, u, v, edge_length, off + remaining * r, p, base + count, out_xy,
+                    out_prob, out_prev, out_next, out_offset,
                 )  # fmt: skip
                 count += 1
                 continue
             expansions += 1
-            remaining -= edge_length - off
+            remaining -= (edge_length - off) / r
+            if timed and remaining < 0.0:  # rounding, as in the motion kernel
+                remaining = 0.0
             start = indptr[v]
             degree = indptr[v + 1] - start
             any_turn = u_turns or degree == 1
@@ -525,6 +563,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                 n_prob[child] = pc
                 n_seq[child] = seq
                 n_goal[child] = child_goal
+                n_pace[child] = pace_of(kind, traffic, slot) if timed else 1.0
                 seq += 1
                 best[size] = child
                 _sift_up(best, at_best, size, n_prob, n_seq, True)

@@ -107,28 +107,49 @@ class Traffic(NamedTuple):
     seen_next: np.ndarray  #: (M,) int64
     seen_step: np.ndarray  #: (M,) int64: the step after which it was seen there (-2: never)
     prior: float  #: Dirichlet concentration per allowed turn (pseudo-count), > 0
+    #: (2E,) float64 for trips on roads with speeds (``road_speeds = "map"``): per CSR slot,
+    #: the share of RV a target drives at there, min(1, speed * seconds_per_step / RV), in
+    #: (0, 1]; length 0: every road at RV
+    pace: np.ndarray
+    #: (2E,) float64 when learning road speeds: sum of the paces seen on each slot (a target
+    #: seen on the same edge after two consecutive steps: its displacement / RV)
+    pace_seen: np.ndarray
+    pace_n: np.ndarray  #: (2E,) float64 when learning road speeds: how many were seen
+    seen_offset: np.ndarray  #: (M,) float64 when learning road speeds: offset when last seen
+    #: pseudo-count of the prior pace 1 (RV) of every slot in the learned estimate
+    #: ``(pace_weight + pace_seen) / (pace_weight + pace_n)``, > 0
+    pace_weight: float
 
     @property
     def learning(self) -> bool:
         return self.counts.shape[0] > 0
 
+    @property
+    def learning_speeds(self) -> bool:
+        return self.pace_n.shape[0] > 0
+
     def copy(self) -> "Traffic":
-        """A copy whose changing arrays are copied (``hop``, ``fresh``, ``pair_ptr`` shared)."""
+        """A copy whose changing arrays are copied (``hop``, ``fresh``, ``pair_ptr`` and
+        ``pace`` shared)."""
         return self._replace(
             goal=self.goal.copy(),
             counts=self.counts.copy(),
             seen_prev=self.seen_prev.copy(),
             seen_next=self.seen_next.copy(),
             seen_step=self.seen_step.copy(),
+            pace_seen=self.pace_seen.copy(),
+            pace_n=self.pace_n.copy(),
+            seen_offset=self.seen_offset.copy(),
         )
 
 
 def no_traffic() -> Traffic:
     """The Traffic of a random walk observed by nobody: every array empty."""
     i64 = np.zeros(0, dtype=np.int64)
+    f64 = np.zeros(0)
     return Traffic(
-        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
-        i64, i64, 1.0,
+        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, f64, i64, f64, i64,
+        i64, i64, 1.0, f64, f64, f64, f64, 1.0,
     )  # fmt: skip
 
 

@@ -10,9 +10,20 @@ draw being ``uniform(branches_key, j, k)`` with k counted by
 offset in [0, length). A trip ignores ``u_turns``: a new route may start back
 along the road the target came by.
 
+Road speeds (``Traffic.pace`` not empty): on the edge of CSR slot e a target
+covers ``pace[e] * RV`` per step, ``pace[e] = min(1, speed_e * dt / RV)``. A
+step is a time budget of one step, counted in "distance at RV" ``b`` (= RV at
+the start): on edge e it reaches the vertex when ``offset + b * pace[e] >=
+length``, and then ``b -= (length - offset) / pace[e]`` carries the rest of the
+step onto the next edge. With every pace 1.0 this is the distance arithmetic
+above, bit for bit (x * 1.0 and x / 1.0 are exact).
+
 Learning: after every step, each target within SR of an observer is "seen" on
 its edge; a target seen on u -> v after one step and on v -> w after the next
-passed vertex v from u to w, and that turn is counted.
+passed vertex v from u to w, and that turn is counted. When road speeds are
+learned too, a target seen on the same edge u -> v after two consecutive steps,
+not behind where it was, drove ``(offset now - offset before) / RV`` of RV
+there that step: one pace sample of that slot (at most 1).
 """
 
 import numpy as np
@@ -31,9 +42,10 @@ def no_traffic_nb():
     """An empty Traffic record (a random walk, nothing learned), built in compiled code
     (twin: ``_kernels.state.no_traffic``)."""
     i64 = np.zeros(0, dtype=np.int64)
+    f64 = np.zeros(0)
     return Traffic(
-        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, np.zeros(0), i64, np.zeros(0), i64,
-        i64, i64, 1.0,
+        RANDOM_WALK, np.zeros((0, 0), dtype=np.int32), i64, f64, i64, f64, i64,
+        i64, i64, 1.0, f64, f64, f64, f64, 1.0,
     )  # fmt: skip
 
 
@@ -102,6 +114,34 @@ def cross_trip_nb(graph, targets, traffic, speed, key, j):
 
 
 @jit
+def cross_trip_timed_nb(graph, targets, traffic, speed, key, j, slot):
+    """:func:`cross_trip_nb` on roads with speeds: target ``j``, on CSR ``slot``, drives one
+    step's time along its route, at ``pace[e] * speed`` on each edge e (module docstring)."""
+    prev, nxt, offset, length, decisions = targets
+    pace = traffic.pace
+    remaining = speed  # the step's time left, as distance at RV
+    r = pace[slot]
+    while offset[j] + remaining * r >= length[j]:
+        remaining -= (length[j] - offset[j]) / r
+        if remaining < 0.0:  # rounding: the vertex was reached with no time to spare
+            remaining = 0.0
+        slot = next_slot_nb(traffic.hop, traffic.goal, decisions, key, j, nxt[j])
+        prev[j] = nxt[j]
+        nxt[j] = graph.indices[slot]
+        length[j] = graph.lengths[slot]
+        offset[j] = 0.0
+        r = pace[slot]
+    offset[j] += remaining * r
+
+
+@jit
+def slot_of_nb(graph, u, v, edge_length):
+    """CSR slot of the edge u -> v of length ``edge_length`` (the first to v if none has it)."""
+    return graph.indptr[u] + leaving_rank_nb(graph.indptr, graph.indices, graph.lengths, u, v,
+                                             edge_length)  # fmt: skip
+
+
+@jit
 def advance_trips_nb(graph, targets, traffic, speed, key, out):
     """Move every target ``speed`` along its route and write its position into ``out`` (M, 2).
 
@@ -112,9 +152,10 @@ def advance_trips_nb(graph, targets, traffic, speed, key, out):
     targets : TargetState
         Edge states; updated (``decisions`` counts destination draws).
     traffic : Traffic
-        Its ``hop`` (V, V) route table is read and ``goal`` (M,) updated.
+        Its ``hop`` (V, V) route table and ``pace`` (2E,) (if not empty: roads with
+        speeds) are read and ``goal`` (M,) updated.
     speed : float
-        RV, field units per step.
+        RV, field units per step (the cap: on roads with speeds, ``pace * RV`` per step).
     key : uint64
         The branch-choice stream key (destination draws).
     out : ndarray of shape (M, 2)
@@ -122,12 +163,21 @@ def advance_trips_nb(graph, targets, traffic, speed, key, out):
     """
     xy = graph.xy
     prev, nxt, offset, length, _ = targets
+    timed = traffic.pace.shape[0] > 0
     for j in range(prev.shape[0]):
-        off = offset[j] + speed
+        if timed:
+            slot = slot_of_nb(graph, prev[j], nxt[j], length[j])
+            off = offset[j] + speed * traffic.pace[slot]
+        else:
+            slot = -1
+            off = offset[j] + speed
         if off < length[j]:
             offset[j] = off
         else:
-            cross_trip_nb(graph, targets, traffic, speed, key, j)
+            if timed:
+                cross_trip_timed_nb(graph, targets, traffic, speed, key, j, slot)
+            else:
+                cross_trip_nb(graph, targets, traffic, speed, key, j)
             off = offset[j]
         f = off / length[j]
         a = prev[j]
@@ -162,17 +212,22 @@ def leaving_rank_nb(indptr, indices, lengths, vertex, neighbour, edge_length):
 
 
 @jit
-def observe_nb(graph, targets, observers, target_xy, sensor_range, step, traffic):
-    """Count the turns seen in the step that ended at ``step`` (steps done), in place.
+def observe_nb(graph, targets, observers, target_xy, sensor_range, step, traffic, speed):
+    """Count the turns (and road paces) seen in the step that ended at ``step``, in place.
 
     A target is seen when within ``sensor_range`` of an observer (``dx*dx +
     dy*dy <= SR*SR``, as the metric). Seen on u -> v after step ``step - 1``
     and on v -> w now (w may equal u), it adds 1 to the count of (v, from u,
-    to w). Then every target seen now has its edge and ``step`` stored.
+    to w). When learning speeds (``traffic.pace_n`` not empty), seen on u -> v
+    after step ``step - 1`` at offset s0 and on u -> v now at s1 >= s0, it adds
+    ``min(1, (s1 - s0) / speed)`` to ``pace_seen`` and 1 to ``pace_n`` of that
+    slot (``speed``: RV, field units per step). Then every target seen now has
+    its edge, offset and ``step`` stored.
     """
     indptr = graph.indptr
     indices = graph.indices
-    prev, nxt, _, length, _ = targets
+    prev, nxt, offset, length, _ = targets
+    speeds = traffic.pace_n.shape[0] > 0 and speed > 0.0
     pair_ptr = traffic.pair_ptr
     counts = traffic.counts
     seen_prev = traffic.seen_prev
@@ -190,6 +245,15 @@ def observe_nb(graph, targets, observers, target_xy, sensor_range, step, traffic
             b = leaving_rank_nb(indptr, indices, graph.lengths, v, nxt[j], length[j])
             if a >= 0 and b >= 0:
                 counts[pair_ptr[v] + a * degree + b] += 1.0
+        if speeds:
+            if (
+                seen_step[j] == step - 1 and seen_prev[j] == v and seen_next[j] == nxt[j]
+                and offset[j] >= traffic.seen_offset[j]
+            ):  # fmt: skip
+                slot = slot_of_nb(graph, v, nxt[j], length[j])
+                traffic.pace_seen[slot] += min(1.0, (offset[j] - traffic.seen_offset[j]) / speed)
+                traffic.pace_n[slot] += 1.0
+            traffic.seen_offset[j] = offset[j]
         seen_prev[j] = prev[j]
         seen_next[j] = nxt[j]
         seen_step[j] = step

@@ -58,7 +58,10 @@ def read_sumo(path) -> Network:
         u, v = index[edge.getFromNode().getID()], index[edge.getToNode().getID()]
         shape = np.array([p[:2] for p in edge.getShape()], dtype=np.float64)
         by_pair.setdefault((u, v), []).append(
-            (shape if shape.shape[0] > 2 else None, 3.6 * max(float(lane.getSpeed()) for lane in edge.getLanes()))
+            (
+                shape if shape.shape[0] > 2 else None,
+                3.6 * max(float(lane.getSpeed()) for lane in edge.getLanes()),
+            )
         )
     pairs, shapes, kph = [], [], []
     for (u, v), forward in by_pair.items():
