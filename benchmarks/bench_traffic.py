@@ -4,7 +4,11 @@ Steps per second of whole compiled runs on the shipped Helsinki map
 (docs/helsinki.toml's world), ``kmeans`` planning, for: ``random-walk``,
 ``trips``, and ``trips`` with the turn counting of the ``learned`` predictor
 (``hchp`` with ``predictor = learned`` against ``hchp`` uniform, the only
-difference being the counting and the learned prediction). Two sizes: 24
+difference being the counting and the learned prediction); and ``trips`` on
+the map's road speeds (``road_speeds = "map"``: each road at min(RV, its
+speed), routes by time) for ``kmeans`` and for ``hchp`` with the ``oracle``
+(time-budget prediction) and ``learned`` (turns and speeds learned)
+predictors, against the same without speeds. Two sizes: 24
 targets and 12 observers, and 1,000 targets and 100 observers. The variants
 alternate within each repeat, same seed, one process (each compiled before
 timing); medians reported. Also the route table's build time for the map.
@@ -35,6 +39,13 @@ VARIANTS = {
     "kmeans, trips": ("trips", ControllerSpec("kmeans")),
     "hchp uniform, trips": ("trips", ControllerSpec("hchp")),
     "hchp learned, trips": ("trips", ControllerSpec("hchp", {"predictor": "learned"})),
+    "hchp oracle, trips": ("trips", ControllerSpec("hchp", {"predictor": "oracle"})),
+    "kmeans, trips+speeds": ("trips+speeds", ControllerSpec("kmeans")),
+    "hchp learned, trips+speeds": (
+        "trips+speeds",
+        ControllerSpec("hchp", {"predictor": "learned"}),
+    ),
+    "hchp oracle, trips+speeds": ("trips+speeds", ControllerSpec("hchp", {"predictor": "oracle"})),
 }
 SIZES = ((24, 12), (1000, 100))
 
@@ -57,8 +68,11 @@ def main() -> None:
     results = {}
     for m, n in SIZES:
         worlds = {}
-        for motion in ("random-walk", "trips"):
-            s = base.replace(n_targets=m, n_observers=n, n_steps=args.steps, target_motion=motion)
+        for motion in ("random-walk", "trips", "trips+speeds"):
+            speeds = "map" if motion.endswith("+speeds") else "ignore"
+            s = base.replace(n_targets=m, n_observers=n, n_steps=args.steps,
+                             target_motion=motion.removesuffix("+speeds"),
+                             road_speeds=speeds)  # fmt: skip
             worlds[motion] = (s, World.build(s, 0))
         times = {label: [] for label in VARIANTS}
         for motion, spec in VARIANTS.values():  # compile and warm every variant first
@@ -70,7 +84,7 @@ def main() -> None:
                 times[label].append(steps_per_second(s, spec, w))
         results[f"M={m}, N={n}"] = {k: _common.summary(v) for k, v in times.items()}
         for label, v in times.items():
-            print(f"M={m:5d} N={n:4d} {label:22s} {np.median(v):10.0f} steps/s", flush=True)
+            print(f"M={m:5d} N={n:4d} {label:27s} {np.median(v):10.0f} steps/s", flush=True)
     graph = worlds["trips"][1].graph
     build = []
     for _ in range(args.repeats):
@@ -79,6 +93,14 @@ def main() -> None:
         build.append(time.perf_counter() - t0)
     results["route_table_seconds"] = _common.summary(build)
     print(f"route table of {graph.n_vertices} vertices: {np.median(build):.3f} s (median)")
+    timed_world = worlds["trips+speeds"][1]
+    timed = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        route_table(graph, timed_world.pace)
+        timed.append(time.perf_counter() - t0)
+    results["route_table_by_time_seconds"] = _common.summary(timed)
+    print(f"route table by travel time: {np.median(timed):.3f} s (median)")
     _common.write("traffic_speed", {"results": results, "steps": args.steps}, started, load)
 
 

@@ -101,7 +101,8 @@ def describe(scenario) -> list[str]:
             if scenario.altitude
             else ""
         ),
-        f"targets: {scenario.target_speed / dt:.4g} m/s",
+        f"targets: {scenario.target_speed / dt:.4g} m/s"
+        + (" at most: each road at min(that, its speed)" if scenario.road_speeds == "map" else ""),
         f"updates: every {scenario.period * dt:g} s"
         if scenario.update == "periodic"
         else f"updates: lossy, each with probability {scenario.update_rate:g}",
