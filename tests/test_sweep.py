@@ -194,8 +194,9 @@ def test_run_key_changes_with_every_field_and_the_seed():
         "duration_s": 40.0, "update_period_s": 2.0, "altitude": 120.0, "fov_deg": 50.0,
         "target_motion": "trips",
     }  # fmt: skip
-    # the graph and its digest: tests/test_roads.py (a map's key follows its content)
-    fields = set(Scenario.field_names()) - {"graph", "graph_digest"}
+    # the graph and its digest: tests/test_roads.py (a map's key follows its content);
+    # road_speeds needs a graph with speeds: tests/test_speeds.py
+    fields = set(Scenario.field_names()) - {"graph", "graph_digest", "road_speeds"}
     assert fields == set(changed), "a new Scenario field: add it here"
     hold = ControllerSpec("hold")
     keys = {run_key(base, hold, 0), run_key(base, hold, 1)}
