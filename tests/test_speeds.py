@@ -500,3 +500,22 @@ def test_snapshot_carries_the_learned_speeds():
     assert np.array_equal(first.counts, again.counts)
     tr = sim._state.traffic
     assert tr.pace_n.sum() > 0 and tr.pace.shape == tr.pace_n.shape
+
+
+def test_the_cli_runs_helsinki_on_its_speeds_and_refuses_in_one_line(capsys):
+    from ctograph.cli import main
+
+    args = ["run", "--config", "docs/helsinki.toml", "--motion", "trips", "--duration-s", "30",
+            "--road-speeds", "map", "-a", "kmeans"]  # fmt: skip
+    code = main(args)
+    out, err = capsys.readouterr()
+    assert code == 0 and "rho" in out and "at most: each road at min" in out
+    for bad, field in (
+        (["run", "--road-speeds", "fast"], "road_speeds='fast'"),
+        (["run", "--motion", "trips", "--road-speeds", "map"], "needs seconds_per_step"),
+        (["run", "--config", "docs/helsinki.toml", "--road-speeds", "map"], "target_motion"),
+    ):
+        code = main(bad)
+        out, err = capsys.readouterr()
+        assert code == 2 and out == "" and field in err
+        assert err.startswith("ctograph: error:") and err.count("\n") == 1
