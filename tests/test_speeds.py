@@ -116,6 +116,25 @@ def test_graphml_speeds_per_slot_in_metres_per_second(tmp_path):
     assert np.array_equal(again.speeds, g.speeds)
 
 
+def test_an_osmnx_graph_in_memory_gives_its_speeds():
+    import networkx as nx
+
+    g = nx.MultiDiGraph(crs="EPSG:32635")
+    for i, (x, y) in enumerate(((0, 0), (100, 0), (100, 80), (0, 80))):
+        g.add_node(i, x=float(x), y=float(y))
+    # both directions of a street, osmnx style; lists where osmnx merged ways
+    g.add_edge(0, 1, highway="primary", maxspeed="50", speed_kph=50.0)
+    g.add_edge(1, 0, highway="primary", maxspeed="50", speed_kph=50.0)
+    g.add_edge(1, 2, highway=["residential", "primary"], maxspeed=["30", "40"])
+    g.add_edge(2, 3, highway="residential")
+    g.add_edge(3, 0, highway="residential", maxspeed="20 mph")
+    r = roads.load(g)
+    kph = {tuple(sorted((int(u), int(v)))): r.speeds[r.slot(u, v)] * 3.6 for u, v in r.edges}
+    assert kph[(0, 1)] == pytest.approx(50.0) and kph[(1, 2)] == pytest.approx(35.0)
+    assert kph[(0, 3)] == pytest.approx(20 * 1.609344)
+    assert kph[(2, 3)] == pytest.approx((35.0 + 20 * 1.609344) / 2)  # residential's mean
+
+
 def test_a_graph_without_speeds_keeps_its_digest_and_one_with_them_gets_another(tmp_path):
     xy = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
     edges = [[0, 1], [1, 2], [2, 0], [1, 0]]

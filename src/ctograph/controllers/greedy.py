@@ -153,7 +153,9 @@ class GreedyPredictive(CompiledController):
     predictor : {"uniform", "learned", "oracle"}, default "uniform"
         How predicted targets turn (docs/traffic.md): uniformly (the paper's
         prediction), by the turns the observers have seen (Dirichlet prior),
-        or by the true motion model.
+        or by the true motion model. With ``road_speeds = "map"``, ``learned``
+        also learns each road's speed and ``oracle`` knows it (a time-budget
+        prediction, docs/model.md §6.8).
     """
 
     name = "greedy-predictive"
