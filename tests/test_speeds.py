@@ -157,6 +157,15 @@ def test_the_shipped_helsinki_map_has_its_osm_speeds():
     assert (kph == 30.0).mean() > 0.5
 
 
+def test_a_fitted_map_scales_its_speeds_with_its_lengths():
+    real = roads.load("helsinki")
+    fitted = roads.load("helsinki", (150.0, 150.0))
+    assert np.array_equal(real.indices, fitted.indices)
+    scale = fitted.lengths / real.lengths
+    assert np.allclose(fitted.speeds / real.speeds, scale, rtol=1e-9)
+    assert np.allclose(scale, scale[0], rtol=1e-9)
+
+
 def test_sumo_lane_speeds_are_the_road_speeds():
     pytest.importorskip("sumolib", reason="SUMO networks need the [roads] extra (sumolib)")
     g = roads.load("tests/data/grid3.net.xml")
