@@ -73,6 +73,7 @@ def main(argv=None) -> int:
     exits = [t["exit_seconds"] for t in trials if t["ok"]]
     _common.write("interrupt", {
         "run": "python " + " ".join(COMMAND),
+        "busy_seconds": args.busy,
         "trials": trials,
         "failed": sum(not t["ok"] for t in trials),
         "exit_seconds": _common.summary(exits),

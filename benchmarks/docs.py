@@ -1,9 +1,13 @@
-"""Fill the measured tables of docs/performance.md from benchmarks/results/*.json.
+"""Fill the measured tables of docs/performance.md and docs/traffic.md from benchmarks/results.
 
-The document's prose is written by hand; every table of figures sits between
+The documents' prose is written by hand; every table of figures sits between
 ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` markers and is regenerated
-here, so the numbers always come from the last run of the benchmarks (each
-table names the command and the load average it ran under).
+here from ``benchmarks/results/*.json`` (:data:`DOCUMENTS`: which renderer
+fills which file), so the numbers always come from the last run of the
+benchmarks, each table with its provenance (:func:`_prov`: the command, when
+it started, the load average before and after it, the git revision). Prose
+that quotes a figure either comes from a renderer too or names the run it
+describes.
 
 Usage::
 
@@ -12,11 +16,11 @@ Usage::
 
 from __future__ import annotations
 
+import functools
 import re
+import statistics
 
 import _common
-
-DOC = _common.DOCS / "performance.md"
 
 
 def _load(d) -> str:
@@ -24,8 +28,42 @@ def _load(d) -> str:
 
 
 def _prov(d) -> str:
+    """The provenance line of a result: command, start, load before -> after, git revision."""
     cmd = _common.scrub(d["command"])
     return f"_`{cmd}`, {d['started']}, {_load(d)}, git {d['machine']['git']}._"
+
+
+def _missing(command: str) -> str:
+    return f"_(no results yet: run `{command}`)_"
+
+
+def _dur(seconds: float) -> str:
+    """A duration in s (from 1 s, 2 decimals), else ms (from 10 ms, no decimal, else one)."""
+    if seconds >= 1.0:
+        return f"{seconds:.2f} s"
+    ms = seconds * 1e3
+    return f"{ms:.0f} ms" if ms >= 10 else f"{ms:.1f} ms"
+
+
+def _stats(s: dict, fmt=_dur, keys=("median", "min", "max")) -> list[str]:
+    """The ``keys`` of a :func:`_common.summary`, each formatted by ``fmt``."""
+    return [fmt(s[k]) for k in keys]
+
+
+def _rate(x: float) -> str:
+    """A rate: three significant digits from 1,000 on (``152,000``), else an integer."""
+    if x >= 1000:
+        digits = len(str(int(x))) - 3
+        return f"{round(x, -digits):,.0f}"
+    return f"{x:.0f}"
+
+
+def _pct(share: float) -> str:
+    return f"{100 * share:.0f} %"
+
+
+def _row(cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
 
 
 def machine() -> str:
@@ -474,33 +512,378 @@ def roads() -> str:
     return "\n".join(rows) + "\n\n" + _prov(d)
 
 
-SECTIONS = {
-    "kernels": kernels,
-    "composition": composition,
-    "machine": machine,
-    "table1": table1,
-    "steps": steps,
-    "latency": latency,
-    "scaling": scaling,
-    "memory": memory,
-    "compile": compile_,
-    "roads": roads,
+def interrupt() -> str:
+    d = _common.read("interrupt")
+    if d is None:
+        return _missing("python benchmarks/bench_interrupt.py")
+    s = d["exit_seconds"]
+    rows = [
+        "| revision | trials | failed | median | min | max |",
+        "|---|---:|---:|---:|---:|---:|",
+        _row([f"`{d['machine']['git']}`", len(d["trials"]), d["failed"], *_stats(s)]),
+    ]
+    return (
+        f"Time from SIGINT to the exit of `{_common.scrub(d['run'])}`, interrupted after "
+        f"{d.get('busy_seconds', 4.0):g} s of its CPU time:\n\n"
+        + "\n".join(rows)
+        + "\n\n"
+        + _prov(d)
+    )
+
+
+def record() -> str:
+    d = _common.read("record")
+    if d is None:
+        return _missing("python benchmarks/bench_record.py")
+    ub, un = d["unrecorded_ns_per_step_before"], d["unrecorded_ns_per_step_now"]
+    ratio = d["unrecorded_ratio_now_over_before"]
+    rb, rn = d["recorded_ns_per_step_before"], d["recorded_ns_per_step_now"]
+    steps = d["scenario"]["n_steps"]
+    rows = [
+        "| | before | now | now / before |",
+        "|---|---:|---:|---:|",
+        f"| unrecorded loop, ns per step ({steps:,} steps a call, median of {ub['n']}) "
+        f"| {ub['median']:.1f} | {un['median']:.1f} "
+        f"| {ratio['median']:.3f} median ({ratio['min']:.2f}-{ratio['max']:.2f}) |",
+        f"| recorded loop, ns per step ({d['recorded_steps']:,} steps, median of {rb['n']}) "
+        f"| {rb['median']:,.0f} (positions only) | {rn['median']:,.0f} (all of the above) | |",
+    ]
+    more = (rn["median"] - rb["median"]) / 1e3
+    return (
+        "\n".join(rows)
+        + f"\n\nIn this run a recorded step costs {more:.1f} us more than with positions only. "
+        + _prov(d)
+    )
+
+
+def viewer() -> str:
+    d = _common.read("viewer")
+    if d is None:
+        return _missing("python benchmarks/bench_viewer.py")
+    rows = [
+        "| targets | trails | page | draw median | draw p95 | draw max "
+        "| frame interval median | max | frames late |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in d["runs"]:
+        dr, fr = r["draw_ms"], r["frame_interval_ms"]
+        rows.append(_row([
+            f"{r['n_targets']:,}", "on" if r["trails"] else "off",
+            f"{r['page_bytes'] / 1e6:.2g} MB",
+            *(f"{dr[k]:.1f} ms" for k in ("median", "p95", "max")),
+            f"{fr['median']:.1f} ms", f"{fr['max']:.1f} ms", _pct(r["late_frame_share"]),
+        ]))  # fmt: skip
+    late = max(r["late_frame_share"] for r in d["runs"])
+    what = (
+        "Every frame came at the display's 60 Hz"
+        if late == 0
+        else f"Up to {_pct(late)} of the frames came late"
+    )
+    r0 = d["runs"][0]
+    return (
+        f"{d['frames']} consecutive steps of a {r0['n_steps']:,}-step run with "
+        f"{r0['n_observers']} observers, {d['browser']}:\n\n"
+        + "\n".join(rows)
+        + f"\n\n{what} (late: an interval over 1.5 display intervals). "
+        + _prov(d)
+    )
+
+
+#: The results of bench_envs.py shown side by side, oldest first (those present).
+ENVS_RUNS = ("envs-previous", "envs")
+
+
+def _per_second(values, mega: bool) -> str:
+    """World-steps per second, in M if ``mega`` (a row that reaches a million), else in k."""
+    if mega:
+        return " / ".join(f"{v / 1e6:.2f} M" for v in values)
+    return " / ".join(f"{v / 1e3:.0f} k" for v in values)
+
+
+def envs() -> str:
+    runs = sorted((d for d in map(_common.read, ENVS_RUNS) if d), key=lambda d: d["started"])
+    if not runs:
+        return _missing("python benchmarks/bench_envs.py")
+    label = " / ".join(f"run {i + 1}" for i in range(len(runs)))
+
+    def each(fmt, get) -> str:
+        return " / ".join(fmt(get(d)) for d in runs)
+
+    def us(x) -> str:
+        return f"{x:.0f}"
+
+    rows = [
+        f"| B | threads | `VectorCTO.step`, world-steps/s ({label}) | kernel alone "
+        "| with resets | reset, ms per world |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    keys = ("world_steps_per_second", "kernel_world_steps_per_second",
+            "with_resets_world_steps_per_second")  # fmt: skip
+    for i, v in enumerate(runs[0]["vector"]):
+        vs = [d["vector"][i] for d in runs]
+        mega = max(x[k] for x in vs for k in keys) >= 1e6
+        rows.append(_row([
+            f"{v['worlds']:,}", v["threads"],
+            *(_per_second([x[k] for x in vs], mega) for k in keys),
+            " / ".join(f"{x['reset_ms_per_world']:.1f}" for x in vs),
+        ]))  # fmt: skip
+    single = (
+        'The single env `ctograph/CTO-v0` (flat observations, `actions="field"`): '
+        f"{each(us, lambda d: d['single']['us_per_env_step'])} us per env step against "
+        f"{each(us, lambda d: d['single']['us_per_simulation_step_call'])} us for the "
+        "`Simulation.step(4, destinations=...)` it makes, timed alternately in the same "
+        f"process: the env's own overhead is "
+        f"{each(us, lambda d: d['single']['overhead_us_per_call'])} us per call (converting "
+        'the action, the observation, the reward and `info["rho"]`).'
+    )
+    out = ["\n".join(rows), single]
+    mpe = runs[-1]["mpe"]
+    if mpe.get("installed"):
+        out.append(
+            f"**Against MPE**, in the same runs: PettingZoo's MPE `simple_spread` (package `mpe2` "
+            f"{mpe['version']}, `{mpe['scenario']}`, one physics step per env step) made "
+            f"{each(us, lambda d: d['mpe']['world_steps_per_second'])} world-steps per "
+            "second in one process. Ratios, per core:"
+        )
+        names = {
+            "vector_B1024_1thread_over_mpe": "`VectorCTO`, B = 1,024, 1 thread",
+            "vector_B1_over_mpe": "`VectorCTO`, B = 1",
+            "single_env_over_mpe": "`ctograph/CTO-v0`, one env",
+        }
+        ratios = [f"| ctograph | over MPE `simple_spread`, N = 12 ({label}) |", "|---|---:|"]
+        for key, name in names.items():
+            cell = " / ".join(f"{d['ratios'][key]:,.0f}x" for d in runs)
+            ratios.append(f"| {name} | {cell} |")
+        out.append("\n".join(ratios))
+        worst = min(min(d["ratios"].values()) for d in runs)
+        out.append(
+            f"Aim >= 100x MPE per core: {'met' if worst >= 100 else 'not met'} by every form in "
+            f"every run (lowest {worst:,.0f}x)."
+        )
+    threads = max(v["threads"] for d in runs for v in d["vector"])
+    best = max(
+        ((v, k + 1) for k, d in enumerate(runs) for v in d["vector"]
+         if v["worlds"] == 1024 and v["threads"] == threads),
+        key=lambda vk: vk[0]["world_steps_per_second"], default=None,
+    )  # fmt: skip
+    if best:
+        v, k = best
+        aim = v["world_steps_per_second"] >= 2e6
+        out.append(
+            f"Aim >= 2 million world-steps/s at B = 1,024 on {threads} cores: "
+            f"{'met' if aim else '**not shown**'}: the best figure is "
+            f"{v['world_steps_per_second'] / 1e6:.2f} M (run {k}, {v['threads']} thread"
+            f"{'s' if v['threads'] > 1 else ''}; kernel alone "
+            f"{v['kernel_world_steps_per_second'] / 1e6:.2f} M)."
+        )
+    out.append("\n".join(f"- run {i + 1}: {_prov(d)}" for i, d in enumerate(runs)))
+    return "\n\n".join(out)
+
+
+def _median_of(sweeps, key) -> float:
+    return statistics.median(s[key] for s in sweeps)
+
+
+def cluster(name: str = "cluster") -> str:
+    d = _common.read(name)
+    if d is None:
+        return _missing("python benchmarks/bench_cluster.py")
+    kinds = [k for k in ("local", "dask-cold", "dask-warm") if k in d["summary"]]
+    sm = d["summary"]
+    by = {k: [s for s in d["sweeps"] if s["kind"] == k] for k in kinds}
+    rounds = len(by[kinds[0]])
+    head = {"local": f"local, {d['workers']} forked workers", "dask-cold": "Dask, cold workers",
+            "dask-warm": "Dask, warm workers"}  # fmt: skip
+    c = d["compute_cpu_seconds"]
+
+    def cells(fn) -> list[str]:
+        return [fn(k) for k in kinds]
+
+    def ratio(k) -> str:
+        if k == "local":
+            return "1"
+        rs = ", ".join(f"{r:.2f}" for r in sm[k]["wall_over_local_by_round"])
+        return f"{sm[k]['wall_over_local_paired']:.2f} ({rs})"
+
+    def split(k) -> str:
+        workers = "local_workers_cpu_seconds" if k == "local" else "dask_workers_cpu_seconds"
+        sched = f"{_median_of(by[k], 'scheduler_cpu_seconds'):.1f}" if k != "local" else "-"
+        return (f"{_median_of(by[k], 'child_cpu_seconds'):.1f} / "
+                f"{_median_of(by[k], workers):.1f} / {sched} s")  # fmt: skip
+
+    def rss(k) -> str:
+        if k == "local":
+            return "-"
+        peak, growth = sm[k]["scheduler_rss_peak_mib"], sm[k]["scheduler_rss_growth_mib"]
+        return f"{peak:.0f} MiB (+{growth:.0f} MiB)"
+
+    def workers_rss(k) -> str:
+        if k == "local":
+            return "-"
+        xs = [x for s in by[k] for x in s["worker_rss_mib"]]
+        return f"{min(xs):.0f}-{max(xs):.0f} MiB"
+
+    t = d["tasks"]
+    rows = [
+        "| | " + " | ".join(head[k] for k in kinds) + " |",
+        "|---|" + "---:|" * len(kinds),
+        _row(["sweep wall time (open the store .. last part written)",
+              *cells(lambda k: f"{sm[k]['wall_seconds']:.1f} s")]),
+        _row(["runs per second", *cells(lambda k: f"{sm[k]['runs_per_second']:,.0f}")]),
+        _row(["wall time over local's, paired by round: median (each round)", *cells(ratio)]),
+        _row(["CPU time, all processes", *cells(lambda k: f"{sm[k]['cpu_seconds']:.1f} s")]),
+        _row(["of it: the sweep's process / the workers / the scheduler's process",
+              *cells(split)]),
+        _row([f"overhead per task, CPU: (CPU - C) / {t}",
+              *cells(lambda k: f"{sm[k]['overhead_per_task_cpu_seconds'] * 1e3:.0f} ms")]),
+        _row([f"overhead per task, wall: ({d['workers']} x wall - C) / {t}",
+              *cells(lambda k: f"{sm[k]['overhead_per_task_wall_seconds'] * 1e3:.0f} ms")]),
+        _row(["scheduler's process RSS, peak (growth during the sweep)", *cells(rss)]),
+        _row(["RSS of each Dask worker at the end", *cells(workers_rss)]),
+    ]  # fmt: skip
+    loads = [s["load_before"][0] for s in d["sweeps"]]
+    aims = "; ".join(
+        f"{head[k]} {100 * (sm[k]['wall_over_local_paired'] - 1):+.0f} % in wall time "
+        f"({'met' if sm[k]['wall_over_local_paired'] <= 1.15 else 'missed'}), "
+        f"{100 * (sm[k]['cpu_over_local'] - 1):+.0f} % in CPU time"
+        for k in kinds
+        if k != "local"
+    )
+    return (
+        f"{d['runs']:,} runs of {d['steps']} steps, `{d['controller']}`, in {t} chunks (tasks) "
+        f"of about {d['runs_per_task']:,.0f} runs; medians of {rounds} rounds; load average "
+        f"{min(loads):.1f}-{max(loads):.1f} before each sweep; every store "
+        f"{'holds the same rows' if d['identical_rows'] else 'does NOT hold the same rows'}."
+        "\n\n"
+        + "\n".join(rows)
+        + f"\n\n`C` = {c:.1f} s is the runs' own compute time: the CPU time of the local "
+        f"sweeps' forked workers, who do nothing else (about {d['compute_cpu_per_run_ms']:.1f} ms "
+        f"of CPU per run, world building included). Aim, Dask within 15 % of local "
+        f"(median of the paired ratios): {aims}.\n\n" + _prov(d)
+    )
+
+
+def traffic_speed() -> str:
+    d = _common.read("traffic_speed")
+    if d is None:
+        return _missing("python benchmarks/bench_traffic.py")
+    sizes = [k for k in d["results"] if k.startswith("M=")]
+    variants = list(d["results"][sizes[0]])
+    rows = [
+        "| M targets, N observers | " + " | ".join(variants) + " |",
+        "|---|" + "---:|" * len(variants),
+    ]
+    for size in sizes:
+        m, n = (int(part.split("=")[1]) for part in size.split(", "))
+        r = d["results"][size]
+        rows.append(_row([f"{m:,}, {n:,}", *(_rate(r[v]["median"]) for v in variants)]))
+    rt = d["results"].get("route_table_seconds")
+    extra = f" Building the route table of the map: {_dur(rt['median'])} (median)." if rt else ""
+    return (
+        f"Steps per second of whole compiled runs of {d['steps']:,} steps, medians of "
+        f"{d['results'][sizes[0]][variants[0]]['n']} repeats:\n\n"
+        + "\n".join(rows)
+        + f"\n\n{extra.strip()} {_prov(d)}".replace("\n\n ", "\n\n")
+    )
+
+
+#: The aim for ``sumo`` runs of 24 vehicles and 12 observers, steps per second.
+SUMO_AIM = 1000.0
+
+
+def sumo_speed() -> str:
+    d = _common.read("sumo_speed")
+    if d is None:
+        return _missing("python benchmarks/bench_sumo.py (extra [traffic])")
+    sizes = [k for k in d["results"] if k.startswith("M=")]
+    rows = [
+        "| M vehicles, N observers | steps | `sumo` steps/s | share in SUMO "
+        "| vehicles on the road at the end | `trips` steps/s |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    notes = []
+    for i, size in enumerate(sizes):
+        m, n = (int(part.split("=")[1]) for part in size.split(", "))
+        s, t = d["results"][size]["kmeans, sumo"], d["results"][size]["kmeans, trips"]
+        sps = s["steps_per_s"]
+        steps = d["steps"] if i == 0 else d["steps_large"]
+        rows.append(_row([
+            f"{m:,}, {n:,}", f"{steps:,}",
+            f"{_rate(sps['median'])} ({_rate(sps['min'])}-{_rate(sps['max'])})",
+            _pct(s["sumo_share"]["median"]), f"{s['on_road']['median']:,.0f}",
+            _rate(t["steps_per_s"]["median"]),
+        ]))  # fmt: skip
+        off = m - s["on_road"]["median"]
+        notes.append(
+            f"with {m:,} vehicles a step costs {_dur(1 / sps['median'])}, "
+            f"{_pct(s['sumo_share']['median'])} of it in SUMO, and "
+            + (f"{off:,.0f} of them were not on the road at the end" if off else
+               "all were on the road at the end")
+        )  # fmt: skip
+    g = d["results"].get("graph")
+    first = d["results"][sizes[0]]["kmeans, sumo"]["steps_per_s"]["median"]
+    aim = "met" if first >= SUMO_AIM else "not met"
+    return (
+        (f"Graph read back from the net: {g['vertices']:,} vertices, {g['edges']:,} edges; "
+         if g else "")
+        + f"medians of {d['results'][sizes[0]]['kmeans, sumo']['steps_per_s']['n']} repeats."
+        + "\n\n"
+        + "\n".join(rows)
+        + f"\n\nIn this run {'; '.join(notes)}. The aim of {SUMO_AIM:,.0f} steps/s for "
+        f"{sizes[0].replace('M=', '').replace(', N=', ' vehicles and ')} observers is {aim}. "
+        + _prov(d)
+    )  # fmt: skip
+
+
+#: Which renderer fills which ``<!-- begin:NAME -->`` .. ``<!-- end:NAME -->`` of which file.
+DOCUMENTS = {
+    "performance.md": {
+        "kernels": kernels,
+        "composition": composition,
+        "machine": machine,
+        "table1": table1,
+        "steps": steps,
+        "latency": latency,
+        "scaling": scaling,
+        "memory": memory,
+        "compile": compile_,
+        "interrupt": interrupt,
+        "record": record,
+        "viewer": viewer,
+        "roads": roads,
+        "envs": envs,
+        "cluster": cluster,
+        "cluster_chunk1250": functools.partial(cluster, "cluster_chunk1250"),
+    },
+    "traffic.md": {
+        "sumo_speed": sumo_speed,
+        "traffic_speed": traffic_speed,
+    },
 }
 
+MARKER = re.compile(r"<!-- begin:([\w-]+) -->")
 
-def main() -> None:
-    text = DOC.read_text()
-    for name, fn in SECTIONS.items():
+
+def fill(text: str, sections: dict, where: str = "") -> str:
+    """``text`` with the body between each section's markers rendered afresh."""
+    for name, fn in sections.items():
         pattern = re.compile(
             rf"(<!-- begin:{name} -->\n)(?:.*?\n)?(<!-- end:{name} -->)", flags=re.DOTALL
         )
         if not pattern.search(text):
-            print(f"docs/performance.md has no '{name}' markers; skipped")
+            print(f"{where} has no '{name}' markers; skipped")
             continue
         body = fn().rstrip("\n") + "\n"
         text = pattern.sub(lambda m, body=body: m.group(1) + body + m.group(2), text)
-    DOC.write_text(text)
-    print(f"wrote {DOC.relative_to(_common.ROOT)}")
+    return text
+
+
+def main() -> None:
+    for file, sections in DOCUMENTS.items():
+        path = _common.DOCS / file
+        where = str(path.relative_to(_common.ROOT))
+        path.write_text(fill(path.read_text(), sections, where))
+        print(f"wrote {where}")
 
 
 if __name__ == "__main__":
