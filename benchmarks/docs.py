@@ -543,7 +543,7 @@ def record() -> str:
         "| | before | now | now / before |",
         "|---|---:|---:|---:|",
         f"| unrecorded loop, ns per step ({steps:,} steps a call, median of {ub['n']}) "
-        f"| {ub['median']:.1f} | {un['median']:.1f} "
+        f"| {ub['median']:,.1f} | {un['median']:,.1f} "
         f"| {ratio['median']:.3f} median ({ratio['min']:.2f}-{ratio['max']:.2f}) |",
         f"| recorded loop, ns per step ({d['recorded_steps']:,} steps, median of {rb['n']}) "
         f"| {rb['median']:,.0f} (positions only) | {rn['median']:,.0f} (all of the above) | |",

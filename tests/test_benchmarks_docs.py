@@ -1,5 +1,7 @@
 """The measured tables of docs/ come from benchmarks/results/ and name no machine's paths.
 
+Also that ``benchmarks/run_all.py`` runs every benchmark script and says why it skips one.
+
 ``benchmarks/docs.py`` fills every ``<!-- begin:NAME -->`` .. ``<!-- end:NAME -->``
 of the documents it knows from the stored results; these tests check that
 every marker has its renderer (and every renderer its marker), that every
@@ -24,14 +26,25 @@ DOCS = ROOT / "docs"
 MACHINE_PATH = re.compile(r"(?<![\w.~-])/(work|home|root|tmp)/")
 
 
+def _load(monkeypatch, script: str):
+    monkeypatch.delenv("CTOGRAPH_BENCH_RESULTS", raising=False)
+    monkeypatch.syspath_prepend(str(BENCH))  # the scripts import _common by name
+    spec = importlib.util.spec_from_file_location(f"benchmarks_{script}", BENCH / f"{script}.py")
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture(scope="module")
 def bench_docs(monkeypatch_module):
-    monkeypatch_module.delenv("CTOGRAPH_BENCH_RESULTS", raising=False)
-    monkeypatch_module.syspath_prepend(str(BENCH))  # docs.py imports _common by name
-    spec = importlib.util.spec_from_file_location("benchmarks_docs", BENCH / "docs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    yield module
+    yield _load(monkeypatch_module, "docs")
+    sys.modules.pop("_common", None)
+
+
+@pytest.fixture(scope="module")
+def run_all(monkeypatch_module):
+    yield _load(monkeypatch_module, "run_all")
     sys.modules.pop("_common", None)
 
 
@@ -90,3 +103,44 @@ def test_the_path_pattern_finds_paths():
     assert MACHINE_PATH.search("cd /tmp/g-dl && ls")
     assert not MACHINE_PATH.search("benchmarks/results/work/x.json and docs/tmp/")
     assert not MACHINE_PATH.search("10 runs/home/s")
+
+
+def test_run_all_runs_every_benchmark_script(run_all):
+    scripts = {s.script for s in run_all.STEPS}
+    benchmarks = {
+        p.name
+        for p in BENCH.glob("*.py")
+        if p.name.startswith(("bench_", "profile_", "compare_", "traffic_"))
+    }
+    assert benchmarks <= scripts, f"not run by run_all.py: {sorted(benchmarks - scripts)}"
+    assert all((BENCH / s).is_file() for s in scripts)
+    names = [s.name for s in run_all.STEPS]
+    assert len(set(names)) == len(names)
+    for step in run_all.STEPS:
+        assert step.quick, f"{step.name}: no --quick arguments"
+
+
+def test_run_all_names_the_extra_it_misses(run_all, monkeypatch):
+    monkeypatch.setattr(run_all.importlib.util, "find_spec", lambda name: None)
+    steps = {s.name: s for s in run_all.STEPS}
+    assert "[traffic]" in steps["sumo"].skip()
+    assert "[traffic]" in steps["traffic-compare-sumo"].skip()
+    assert "[dask]" in steps["cluster"].skip()
+    assert "[dask]" in steps["cluster-chunks"].skip()
+    assert "[rl]" in steps["envs"].skip()
+    monkeypatch.setattr(run_all.shutil, "which", lambda name: None)
+    assert "chromium" in steps["viewer"].skip()
+    assert steps["table1"].skip() is None
+
+
+def test_run_all_refuses_an_unknown_step(run_all):
+    with pytest.raises(SystemExit, match="unknown step.*nope"):
+        run_all.main(["--only", "steps,nope"])
+    with pytest.raises(SystemExit, match="unknown step.*nope"):
+        run_all.main(["--skip", "nope"])
+
+
+def test_quick_runs_write_nothing_the_documents_quote(run_all):
+    for step in run_all.STEPS:
+        for arg in step.command(quick=True):
+            assert "docs" not in Path(arg).parts, (step.name, arg)
