@@ -8,7 +8,8 @@ a plan every 4 s) with ``kmeans``, at two sizes: 24 vehicles and 12 observers,
 and 1,000 vehicles and 100 observers. For each: steps per second of a whole
 run (``Simulation.run()``, compiled before timing, SUMO started outside the
 timing), the share of that time spent in SUMO (its steps and the libsumo calls
-that read and steer the vehicles; ``SumoFleet.sumo_seconds``), and, as the
+that read and steer the vehicles; ``SumoFleet.sumo_seconds`` during the run,
+without SUMO's start, which is outside the timing), and, as the
 reference on the same graph, a compiled ``trips`` run. The variants alternate
 within each repeat, one process; medians reported.
 
@@ -38,13 +39,16 @@ from ctograph.sumo import write_net  # noqa: E402
 def timed(scenario) -> dict:
     sim = Simulation(scenario, "kmeans", 0)
     sim.compile()
+    fleet = sim.sumo_fleet
+    # SUMO started (network loaded, vehicles added) in the constructor, outside the timing
+    started_in_sumo = fleet.sumo_seconds if fleet is not None else 0.0
     start = time.perf_counter()
     r = sim.run()
     seconds = time.perf_counter() - start
-    fleet = sim.sumo_fleet
     out = {"steps_per_s": scenario.n_steps / seconds, "rho": r.rho}
     if fleet is not None:
-        out["sumo_share"] = fleet.sumo_seconds / seconds
+        out["sumo_share"] = (fleet.sumo_seconds - started_in_sumo) / seconds
+        out["sumo_start_seconds"] = started_in_sumo
         out["reroutes"] = fleet.reroutes
         out["on_road"] = fleet.on_road
     return out

@@ -822,6 +822,11 @@ def sumo_speed() -> str:
         )  # fmt: skip
     g = d["results"].get("graph")
     first = d["results"][sizes[0]]["kmeans, sumo"]["steps_per_s"]["median"]
+    if "sumo_start_seconds" not in d["results"][sizes[0]]["kmeans, sumo"]:
+        notes[-1] += (
+            " (this run's share in SUMO also counts SUMO's start, which is outside the timed "
+            "run: an upper bound; bench_sumo.py now leaves the start out)"
+        )
     aim = "met" if first >= SUMO_AIM else "not met"
     return (
         (f"Graph read back from the net: {g['vertices']:,} vertices, {g['edges']:,} edges; "

@@ -265,7 +265,8 @@ def main(argv=None) -> int:
         seconds = time.perf_counter() - t
         print(f"== {step.name}: {seconds:.1f} s, exit {r.returncode}", flush=True)
         report.append(f"- {step.name}: {seconds:.1f} s" + (
-            f", FAILED (exit {r.returncode})" if r.returncode else ""))  # fmt: skip
+            f", FAILED (exit {r.returncode})" if r.returncode else "")
+            + f"  ({_common.display(cmd[1:])})")  # fmt: skip
         if r.returncode:
             failed.append(step.name)
     if not args.quick:
