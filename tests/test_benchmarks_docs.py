@@ -125,6 +125,7 @@ def test_run_all_names_the_extra_it_misses(run_all, monkeypatch):
     steps = {s.name: s for s in run_all.STEPS}
     assert "[traffic]" in steps["sumo"].skip()
     assert "[traffic]" in steps["traffic-compare-sumo"].skip()
+    assert "[traffic]" in steps["traffic-compare-osm"].skip()
     assert "[dask]" in steps["cluster"].skip()
     assert "[dask]" in steps["cluster-chunks"].skip()
     assert "[rl]" in steps["envs"].skip()
