@@ -29,10 +29,13 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
 - ``traffic`` and ``sumo`` (``bench_traffic.py``, ``bench_sumo.py``; the latter
   skipped without libsumo, extra ``[traffic]``);
 - ``cluster``, ``cluster-chunks`` (``bench_cluster.py``, the second with chunks
-  of 1,250 runs; skipped without distributed, extra ``[dask]``);
+  of 1,250 runs), ``dask-worker`` (``bench_dask_worker.py``: one chunk in a
+  Dask worker and in-process); skipped without distributed, extra ``[dask]``;
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
   (``profile_greedy.py``);
+- ``hchp-oracle-reach`` (``hchp_oracle_reach.py``: hchp's oracle loss on
+  Helsinki trips against reach and horizon, quoted by docs/traffic.md);
 - ``traffic-compare``, ``traffic-compare-sumo`` and ``traffic-compare-osm``
   (``traffic_compare.py``: rho and prediction quality; it writes
   docs/traffic-results.md; the second adds the SUMO motion, extra ``[traffic]``;
@@ -45,7 +48,7 @@ is printed with its reason and listed in the final summary, as is a failed one
 (the exit status is then 1). Before it starts it prints how long the stored
 results of the chosen steps took (the ``seconds`` of each JSON): on this
 machine, 2 cores shared with other work, the full run takes about 50 minutes
-(the stored results sum to 42, without two runs whose durations were not
+(the stored results sum to 41, without two runs whose durations were not
 stored: see benchmarks/README.md), of which ``traffic-compare-osm`` about 8,
 ``roads`` about 7 and the two cluster steps about 5.
 ``bench_compile.py`` measures this tree only (``after``); the figures
@@ -206,6 +209,9 @@ STEPS = [
          (*_CLUSTER, "--rounds", "2", "--chunk-size", "1250", "--name", "cluster_chunk1250"),
          (*_CLUSTER_QUICK, "--chunk-size", "100", "--name", "cluster_chunk1250"),
          ("cluster_chunk1250",), _needs("dask", "distributed")),
+    Step("dask-worker", "bench_dask_worker.py", (),
+         ("--runs", "50", "--steps", "20", "--repeats", "1", "--rounds", "1"), ("dask_worker",),
+         _needs("dask", "distributed")),
     Step("greedy-pair", "bench_greedy_pair.py", ("--rounds", "20", "--seeds", "10"),
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
@@ -213,6 +219,8 @@ STEPS = [
     Step("traffic-compare", "traffic_compare.py", (),
          ("--seeds", "2", "--quality-seeds", "1", "--steps", "200",
           "--out", str(QUICK / "traffic-results.md")), ("traffic",)),
+    Step("hchp-oracle-reach", "hchp_oracle_reach.py", (), ("--seeds", "2"),
+         ("hchp_oracle_reach",)),
     Step("traffic-compare-sumo", "traffic_compare.py", ("--motions", "sumo"),
          ("--motions", "sumo", "--seeds", "2", "--quality-seeds", "1", "--steps", "100",
           "--out", str(QUICK / "traffic-results.md")), (), _SUMO),
