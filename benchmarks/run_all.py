@@ -40,7 +40,9 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   (``traffic_compare.py``: rho and prediction quality; it writes
   docs/traffic-results.md; the second adds the SUMO motion, extra ``[traffic]``;
   the third SUMO on the net built from ``Helsinki.osm.pbf``, found as for
-  ``roads``, and skipped without it).
+  ``roads``, and skipped without it); ``traffic-compare-speeds``,
+  ``traffic-compare-sumo-speeds`` and ``traffic-compare-osm-speeds``: the same
+  on the map's road speeds (``--speeds``, docs/traffic.md "Road speeds").
 
 Then, unless ``--quick`` or nothing ran, it draws the figures (``plots.py``) and refills the
 tables of docs/performance.md and docs/traffic.md (``docs.py``). A skipped step
@@ -229,6 +231,19 @@ STEPS = [
           "--quality-seeds", "3"),
          ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "1",
           "--quality-seeds", "1", "--steps", "100", "--out", str(QUICK / "traffic-results.md")),
+         (), _osm_skip, _osm_args),
+    Step("traffic-compare-speeds", "traffic_compare.py", ("--motions", "trips", "--speeds"),
+         ("--motions", "trips", "--speeds", "--seeds", "2", "--quality-seeds", "1", "--steps",
+          "200", "--out", str(QUICK / "traffic-results.md")), ()),
+    Step("traffic-compare-sumo-speeds", "traffic_compare.py", ("--motions", "sumo", "--speeds"),
+         ("--motions", "sumo", "--speeds", "--seeds", "2", "--quality-seeds", "1", "--steps",
+          "100", "--out", str(QUICK / "traffic-results.md")), (), _SUMO),
+    Step("traffic-compare-osm-speeds", "traffic_compare.py",
+         ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "10",
+          "--quality-seeds", "3", "--speeds"),
+         ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "1",
+          "--quality-seeds", "1", "--steps", "100", "--speeds",
+          "--out", str(QUICK / "traffic-results.md")),
          (), _osm_skip, _osm_args),
 ]  # fmt: skip
 
