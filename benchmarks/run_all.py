@@ -52,7 +52,8 @@ results of the chosen steps took (the ``seconds`` of each JSON): on this
 machine, 2 cores shared with other work, the full run takes about 50 minutes
 (the stored results sum to 41, without two runs whose durations were not
 stored: see benchmarks/README.md), of which ``traffic-compare-osm`` about 8,
-``roads`` about 7 and the two cluster steps about 5.
+``roads`` about 7 and the two cluster steps about 5; the three road-speed comparisons
+(``*-speeds``) add about 20 (6.4, 7.7 and 5.7 minutes at load averages 3-7).
 ``bench_compile.py`` measures this tree only (``after``); the figures
 ``before`` come from ``bench_compile.py --source REV``. A comparison with a
 pinned baseline is ``against.py``, not run here. ``--quick`` writes to
