@@ -16,7 +16,7 @@ with the number of predicted points per target and the tie counters.
 
 Usage::
 
-    python benchmarks/profile_hchp.py [--sizes 500x24,12x10000,100x3000,500x3000]
+    python benchmarks/profile_hchp.py [--sizes 12x1000,...,500x3000] [--steps 40] [--repeats 3]
 
 Results: ``benchmarks/results/profile_hchp.json``.
 """
@@ -38,7 +38,7 @@ from ctograph._kernels.hill_climb import n_points, perturb_nb  # noqa: E402
 from ctograph._kernels.prediction import effective_kind, predict_packed_turns_nb  # noqa: E402
 from ctograph._kernels.score import select_nb, select_workspace, tie_counters  # noqa: E402
 
-SIZES = "500x24,12x10000,100x3000,500x3000"
+SIZES = "12x1000,12x3000,12x10000,12x30000,12x100000,100x3000,500x24,500x3000"
 
 
 def _timed(fn, *args):

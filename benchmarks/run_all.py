@@ -34,6 +34,10 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
   (``profile_greedy.py``);
+- ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
+  ``hch``/``hchp`` per plan against N and the tie-break's paths; the "before"
+  side of docs/performance.md needs an export of the older revision, run by
+  hand), ``hchp-profile`` (``profile_hchp.py``: the stages of an ``hchp`` plan);
 - ``hchp-oracle-reach`` (``hchp_oracle_reach.py``: hchp's oracle loss on
   Helsinki trips against reach and horizon, quoted by docs/traffic.md);
 - ``traffic-compare``, ``traffic-compare-sumo`` and ``traffic-compare-osm``
@@ -219,6 +223,17 @@ STEPS = [
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
          ("--seeds", "1", "--repeats", "1"), ("greedy_profile",)),
+    Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
+         ("--label", "after", "--ns", "12,50,100", "--steps", "40", "--repeats", "1"),
+         ("tiebreak-after",)),
+    Step("tiebreak-single", "bench_tiebreak.py", ("--label", "after-single", "--perturb", "single"),
+         ("--label", "after-single", "--perturb", "single", "--ns", "12,50,100", "--steps", "40",
+          "--repeats", "1"), ("tiebreak-after-single",)),
+    Step("tiebreak-sparse", "bench_tiebreak.py", ("--label", "after-sparse", "--sparse"),
+         ("--label", "after-sparse", "--sparse", "--ns", "12,50,100", "--steps", "40",
+          "--repeats", "1"), ("tiebreak-after-sparse",)),
+    Step("hchp-profile", "profile_hchp.py", (),
+         ("--sizes", "12x1000,100x300", "--steps", "20", "--repeats", "1"), ("profile_hchp",)),
     Step("traffic-compare", "traffic_compare.py", (),
          ("--seeds", "2", "--quality-seeds", "1", "--steps", "200",
           "--out", str(QUICK / "traffic-results.md")), ("traffic",)),
