@@ -5,7 +5,9 @@ idea (``targets.advance_np`` for ``_kernels.targets.advance_nb``, ...). Kernels
 take only arrays and scalars, assume validated input, draw random numbers only
 through the counter-based generator of :mod:`ctograph._kernels.random`, and
 are compiled with the flags below: no fastmath, so that kernel and twin give
-bit-identical results.
+bit-identical results. (The one exception, ``_kernels.spread.any_order``,
+compiles sums whose results are only ever used inside a bound on their
+rounding error, never as results.)
 
 Compiled code is cached on disk (``cache=True``). numba checks only the file
 that defines a cached function, not the kernels it calls, so a changed callee

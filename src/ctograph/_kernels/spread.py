@@ -506,16 +506,3 @@ def tie_choice(tie_i):
 def tie_stats(tie_i):
     """The counters of the last candidate loop, as a dict keyed by :data:`STAT_NAMES`."""
     return {name: int(tie_i[q]) for q, name in enumerate(STAT_NAMES)}
-
-
-def bounds_np(cand, base):
-    """The O(N) interval of :func:`spread_bounds_nb` for one candidate, from NumPy inputs.
-
-    A helper for tests and benchmarks: the reaches are this candidate's own moves.
-    """
-    cand = np.ascontiguousarray(cand, dtype=np.float64)
-    base = np.ascontiguousarray(base, dtype=np.float64)
-    reach = np.hypot(*(cand - base).T)
-    tie_f = np.empty(tie_workspace(base.shape[0])[0])
-    tie_setup_nb(base, reach, tie_f)
-    return spread_bounds_nb(cand, base, spread_nb(base), tie_f)
