@@ -34,6 +34,8 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
   (``profile_greedy.py``);
+- ``greedy-fast-settings`` (``greedy_fast_settings.py``: what coarser
+  ``greedy-predictive`` settings buy in speed and cost in rho, 15 columns);
 - ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
   ``hch``/``hchp`` per plan against N and the tie-break's paths; the "before"
   side of docs/performance.md needs an export of the older revision, run by
@@ -223,6 +225,8 @@ STEPS = [
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
          ("--seeds", "1", "--repeats", "1"), ("greedy_profile",)),
+    Step("greedy-fast-settings", "greedy_fast_settings.py", ("--seeds", "20"), ("--seeds", "2"),
+         ("greedy_fast_settings",)),
     Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
          ("--label", "after", "--ns", "12,50,100", "--steps", "40", "--repeats", "1"),
          ("tiebreak-after",)),
