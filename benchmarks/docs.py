@@ -684,6 +684,18 @@ def _median_of(sweeps, key) -> float:
     return statistics.median(s[key] for s in sweeps)
 
 
+def _worker_settings(d: dict) -> str:
+    """How the benchmark's Dask workers were configured (runs before the option: defaults)."""
+    got = d.get("worker_config", "dask's defaults")
+    if isinstance(got, dict):
+        return (
+            "Dask workers with `QUIET_WORKERS` ("
+            + ", ".join(f"`{k.removeprefix('distributed.')}` = {v}" for k, v in got.items())
+            + ")"
+        )
+    return "Dask workers with Dask's default settings"
+
+
 def cluster(name: str = "cluster") -> str:
     d = _common.read(name)
     if d is None:
@@ -753,7 +765,8 @@ def cluster(name: str = "cluster") -> str:
         f"{d['runs']:,} runs of {d['steps']} steps, `{d['controller']}`, in {t} chunks (tasks) "
         f"of about {d['runs_per_task']:,.0f} runs; medians of {rounds} rounds; load average "
         f"{min(loads):.1f}-{max(loads):.1f} before each sweep; every store "
-        f"{'holds the same rows' if d['identical_rows'] else 'does NOT hold the same rows'}."
+        f"{'holds the same rows' if d['identical_rows'] else 'does NOT hold the same rows'}"
+        f"; {_worker_settings(d)}."
         "\n\n"
         + "\n".join(rows)
         + f"\n\n`C` = {c:.1f} s is the runs' own compute time: the CPU time of the local "
@@ -862,6 +875,7 @@ DOCUMENTS = {
         "envs": envs,
         "cluster": cluster,
         "cluster_chunk1250": functools.partial(cluster, "cluster_chunk1250"),
+        "cluster_default_workers": functools.partial(cluster, "cluster_default_workers"),
     },
     "traffic.md": {
         "sumo_speed": sumo_speed,

@@ -28,7 +28,8 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
 - ``envs`` (skipped without gymnasium and pettingzoo, extra ``[rl]``);
 - ``traffic`` and ``sumo`` (``bench_traffic.py``, ``bench_sumo.py``; the latter
   skipped without libsumo, extra ``[traffic]``);
-- ``cluster``, ``cluster-chunks`` (``bench_cluster.py``, the second with chunks
+- ``cluster``, ``cluster-default-workers``, ``cluster-chunks`` (``bench_cluster.py``:
+  workers with ``QUIET_WORKERS``, with Dask's default settings, and with chunks
   of 1,250 runs), ``dask-worker`` (``bench_dask_worker.py``: one chunk in a
   Dask worker and in-process); skipped without distributed, extra ``[dask]``;
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
@@ -214,6 +215,11 @@ STEPS = [
          ("--repeats", "1", "--steps", "100", "--steps-large", "30"), ("sumo_speed",), _SUMO),
     Step("cluster", "bench_cluster.py", (*_CLUSTER, "--rounds", "3"), _CLUSTER_QUICK,
          ("cluster",), _needs("dask", "distributed")),
+    Step("cluster-default-workers", "bench_cluster.py",
+         (*_CLUSTER, "--rounds", "3", "--worker-config", "default", "--name",
+          "cluster_default_workers"),
+         (*_CLUSTER_QUICK, "--worker-config", "default", "--name", "cluster_default_workers"),
+         ("cluster_default_workers",), _needs("dask", "distributed")),
     Step("cluster-chunks", "bench_cluster.py",
          (*_CLUSTER, "--rounds", "2", "--chunk-size", "1250", "--name", "cluster_chunk1250"),
          (*_CLUSTER_QUICK, "--chunk-size", "100", "--name", "cluster_chunk1250"),
