@@ -1077,6 +1077,102 @@ def contributes_nb(mstart, mpts, pw, count, mv):
     return False
 
 
+@inline
+def _ranks_before(score, a, b):
+    """Whether candidate a comes before b in the seek heap: higher bound, then lower index."""
+    return score[a] > score[b] or (score[a] == score[b] and a < b)
+
+
+@jit
+def _sift_down_nb(heap, size, i, score):
+    while True:
+        top = i
+        left = 2 * i + 1
+        right = left + 1
+        if left < size and _ranks_before(score, heap[left], heap[top]):
+            top = left
+        if right < size and _ranks_before(score, heap[right], heap[top]):
+            top = right
+        if top == i:
+            return
+        heap[i], heap[top] = heap[top], heap[i]
+        i = top
+
+
+class Uncovered(NamedTuple):
+    """The points not yet covered, every block together, bucketed by the cells of a grid."""
+
+    cell: float  #: cell side, field units
+    nx: int  #: cells along x
+    ny: int  #: cells along y
+    start: np.ndarray  #: (nx * ny + 1,) int64, bucket offsets
+    point: np.ndarray  #: (U,) int64, point indices, bucket after bucket (ascending in each)
+    x: np.ndarray  #: (U,) float64, their x, field units
+    y: np.ndarray  #: (U,) float64, their y, field units
+    w: np.ndarray  #: (U,) int64, their weights
+
+
+@jit
+def uncovered_nb(grid, pts, count):
+    """The points with ``count == 0`` and positive weight, on the cells of ``grid`` (blocks
+    merged: a seeker's value counts a point at any block)."""
+    nx = grid.nx
+    ny = grid.ny
+    n_cells = nx * ny
+    n_blocks = (grid.start.shape[0] - 1) // n_cells
+    start = np.zeros(n_cells + 1, dtype=np.int64)
+    pw = pts.pw
+    for b in range(n_blocks):
+        for cell in range(n_cells):
+            for i in range(grid.start[b * n_cells + cell], grid.start[b * n_cells + cell + 1]):
+                p = grid.order[i]
+                if count[p] == 0 and pw[p] > 0:
+                    start[cell + 1] += 1
+    for cell in range(n_cells):
+        start[cell + 1] += start[cell]
+    n = start[n_cells]
+    point = np.empty(n, dtype=np.int64)
+    x = np.empty(n)
+    y = np.empty(n)
+    w = np.empty(n, dtype=np.int64)
+    fill = start[:-1].copy()
+    for b in range(n_blocks):
+        for cell in range(n_cells):
+            for i in range(grid.start[b * n_cells + cell], grid.start[b * n_cells + cell + 1]):
+                p = grid.order[i]
+                if count[p] == 0 and pw[p] > 0:
+                    j = fill[cell]
+                    point[j] = p
+                    x[j] = grid.x[i]
+                    y[j] = grid.y[i]
+                    w[j] = pw[p]
+                    fill[cell] += 1
+    return Uncovered(grid.cell, nx, ny, start, point, x, y, w)
+
+
+@jit
+def uncovered_near_nb(x, y, free, count, r2, cover):
+    """Weight of the points of ``free`` with ``count == 0`` within SR of (x, y); with
+    ``cover``, those points get ``count = 1``."""
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    nx = free.nx
+    x0, x1 = span_nb(x, span, free.cell, nx)
+    y0, y1 = span_nb(y, span, free.cell, free.ny)
+    v = 0
+    for yy in range(y0, y1 + 1):
+        for i in range(free.start[yy * nx + x0], free.start[yy * nx + x1 + 1]):
+            p = free.point[i]
+            if count[p] != 0:
+                continue
+            dx = free.x[i] - x
+            dy = free.y[i] - y
+            if dx * dx + dy * dy <= r2:
+                v += free.w[i]
+                if cover:
+                    count[p] = 1
+    return v
+
+
 @jit
 def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, dest):
     """Send idle observers, one after another, toward the most uncovered predicted mass.
@@ -1086,6 +1182,15 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
     uncovered(c) being the weight of the points with ``count == 0`` within SR
     of c at any block. Its points then count as covered. An observer with no
     point of positive value keeps ``dest[k]``.
+
+    uncovered(c) only falls as seekers cover points, so the search is lazy and
+    still exact: each candidate holds an upper bound of it (at first the
+    uncovered weight of the grid cells its lookup scans, then its value when
+    last computed); candidates are taken out of a heap by bound score, highest
+    first (lower index among equals), and computed exactly, on the uncovered
+    points only (:func:`uncovered_nb`), until no bound left reaches the best
+    score found. The work is that of the candidates whose bound could win, not
+    of every candidate for every seeker.
 
     Parameters
     ----------
@@ -1102,70 +1207,81 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
     pts : Points
         The P points.
     count : ndarray of shape (P,), int64
-        Chosen moves covering each point; updated (set to 1 where a seeker covers).
+        Chosen moves covering each point; updated (set to 1 where a seeker covers a point
+        of positive weight).
     r2 : float
         SR squared, field units squared.
     grid : Grid
-        The points bucketed by :func:`grid_nb`.
+        The points bucketed by :func:`grid_nb` (``n_blocks`` blocks).
     dest : ndarray of shape (N, 2), float64
         The plan; the seekers' rows are updated.
     """
     cx = goals.cx
     cy = goals.cy
     n_cand = cx.shape[0]
-    px = pts.px
-    py = pts.py
-    pw = pts.pw
-    cell = grid.cell
-    nx = grid.nx
-    ny = grid.ny
-    start = grid.start
-    order = grid.order
-    n_cells = nx * ny
+    if n_cand == 0 or not idle.any():
+        return
+    free = uncovered_nb(grid, pts, count)
+    nx = free.nx
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    value = np.zeros(n_cand, dtype=np.int64)
+    # upper bounds: the uncovered weight of the cells each candidate's lookup scans
+    cell_weight = np.zeros(nx * free.ny, dtype=np.int64)
+    for cell in range(nx * free.ny):
+        for i in range(free.start[cell], free.start[cell + 1]):
+            cell_weight[cell] += free.w[i]
+    bound = np.zeros(n_cand, dtype=np.int64)
+    for c in range(n_cand):
+        x0, x1 = span_nb(cx[c], span, free.cell, nx)
+        y0, y1 = span_nb(cy[c], span, free.cell, free.ny)
+        v = 0
+        for yy in range(y0, y1 + 1):
+            for xx in range(x0, x1 + 1):
+                v += cell_weight[yy * nx + xx]
+        bound[c] = v
+    distance = np.empty(n_cand)
+    bound_score = np.empty(n_cand)
+    heap = np.empty(n_cand, dtype=np.int64)
     for k in range(observers.shape[0]):
         if not idle[k]:
             continue
+        size = 0
         for c in range(n_cand):
-            v = 0
-            x0, x1 = span_nb(cx[c], span, cell, nx)
-            y0, y1 = span_nb(cy[c], span, cell, ny)
-            for b in range(n_blocks):
-                for yy in range(y0, y1 + 1):
-                    for xx in range(x0, x1 + 1):
-                        bucket = b * n_cells + yy * nx + xx
-                        for i in range(start[bucket], start[bucket + 1]):
-                            p = order[i]
-                            if count[p] != 0:
-                                continue
-                            dx = px[p] - cx[c]
-                            dy = py[p] - cy[c]
-                            if dx * dx + dy * dy <= r2:
-                                v += pw[p]
-            value[c] = v
-        best = -1
-        best_score = 0.0
-        for c in range(n_cand):
-            if value[c] <= 0:
+            if bound[c] <= 0:
                 continue
             dx = cx[c] - observers[k, 0]
             dy = cy[c] - observers[k, 1]
             d = math.sqrt(dx * dx + dy * dy)
-            score = value[c] * horizon / (horizon + d)
-            if score > best_score:
+            distance[c] = d
+            bound_score[c] = bound[c] * horizon / (horizon + d)
+            heap[size] = c
+            size += 1
+        for i in range(size // 2 - 1, -1, -1):
+            _sift_down_nb(heap, size, i, bound_score)
+        best = -1
+        best_score = 0.0
+        while size > 0:
+            c = heap[0]
+            # a bound below the best score cannot win; one equal to it can only with a
+            # lower index (the heap gives equal bounds in index order)
+            if bound_score[c] < best_score or (bound_score[c] == best_score and c > best):
+                break
+            size -= 1
+            heap[0] = heap[size]
+            _sift_down_nb(heap, size, 0, bound_score)
+            v = uncovered_near_nb(cx[c], cy[c], free, count, r2, False)
+            bound[c] = v
+            if v <= 0:
+                continue
+            score = v * horizon / (horizon + distance[c])  # the bound's expression, exact value
+            if score > best_score or (score == best_score and c < best):
                 best_score = score
                 best = c
         if best < 0:
             continue
         dest[k, 0] = cx[best]
         dest[k, 1] = cy[best]
-        for p in range(px.shape[0]):
-            if count[p] == 0:
-                dx = px[p] - cx[best]
-                dy = py[p] - cy[best]
-                if dx * dx + dy * dy <= r2:
-                    count[p] = 1
+        uncovered_near_nb(cx[best], cy[best], free, count, r2, True)
+        bound[best] = 0  # its points are covered now
 
 
 @jit
