@@ -14,11 +14,17 @@ stage's share, per repeat and the fastest repeat.
 Usage::
 
     python benchmarks/profile_greedy.py [--seeds 3] [--repeats 5]
+    python benchmarks/profile_greedy.py --set n_observers=100 --set n_targets=1000 \
+        --set n_vertices=5000 --set n_steps=9 --seeds 1 --repeats 3 --name greedy_profile_large
+
+``--set KEY=VALUE`` changes the base configuration (values read as JSON, else
+as text), ``--name`` the result file.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import _common
@@ -39,7 +45,7 @@ STAGES = ("prediction", "grid", "goals", "covers", "greedy", "local_search", "id
 
 @njit(cache=True)
 def _idle_nb(params, observers, destinations, goals, pts, grid, r2, chosen, count, parts, out):
-    mstart, mpts = parts
+    mstart, mpts, ostart, considered = parts
     n_obs = observers.shape[0]
     width = goals.first.shape[0] + goals.cx.shape[0] + 2
     n_windows = params.window_blocks.shape[0]
@@ -48,10 +54,11 @@ def _idle_nb(params, observers, destinations, goals, pts, grid, r2, chosen, coun
     gy = np.empty(n_windows)
     for k in range(n_obs):
         c = chosen[k]
-        if c < 0 or not K.contributes_nb(mstart, mpts, pts.pw, count, k * width + c):
+        at = K.move_index_nb(ostart, considered, width, k, c)
+        if c < 0 or not K.contributes_nb(mstart, mpts, pts.pw, count, at):
             idle[k] = True
             if c >= 0:
-                K.add_nb(mstart, mpts, pts.pw, count, k * width + c, -1)
+                K.add_nb(mstart, mpts, pts.pw, count, at, -1)
             src = observers if params.idle == K.STAY else destinations
             out[k, 0] = src[k, 0]
             out[k, 1] = src[k, 1]
@@ -95,7 +102,7 @@ def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, r
             first, second = K.anchors_nb(ax, ay, m, params.window_blocks[0], params.pairs, r2)
         goals = K.Goals(ax, ay, m, first, second, cx, cy)
         c3 = cycles_nb()
-        mstart, mpts, valid, bonus, ostart, considered = K.covers_nb(
+        mstart, mpts, bonus, ostart, considered = K.covers_nb(
             observers, destinations, goals, params, pts, grid, sensor_range
         )
         c4 = cycles_nb()
@@ -103,12 +110,12 @@ def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, r
         chosen = np.empty(observers.shape[0], dtype=np.int64)
         K.greedy_nb(mstart, mpts, bonus, pts.pw, n_goal + 2, ostart, considered, chosen)
         c5 = cycles_nb()
-        count = K.local_search_nb(mstart, mpts, valid, bonus, pts.pw, n_goal + 2, n_goal, ostart,
+        count = K.local_search_nb(mstart, mpts, bonus, pts.pw, n_goal + 2, n_goal, ostart,
                                   considered, params.local_sweeps, params.swap_sweeps,
                                   chosen)  # fmt: skip
         c6 = cycles_nb()
         _idle_nb(params, observers, destinations, goals, pts, grid, r2, chosen, count,
-                 (mstart, mpts), outs[i])  # fmt: skip
+                 (mstart, mpts, ostart, considered), outs[i])  # fmt: skip
         c7 = cycles_nb()
         ticks[i, 0] = c1 - c0
         ticks[i, 1] = c2 - c1
@@ -123,9 +130,19 @@ def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=3, help="runs of the base configuration")
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a change to the base configuration (repeatable)")  # fmt: skip
+    p.add_argument("--name", default="greedy_profile", help="name of the result file")
     args = p.parse_args(argv)
+    changes = {}
+    for item in args.set:
+        key, _, text = item.partition("=")
+        try:
+            changes[key] = json.loads(text)
+        except json.JSONDecodeError:
+            changes[key] = text
     started, load_before = time.time(), _common.load()
-    scenario = Scenario()
+    scenario = Scenario(**changes)
     runs = _replay.record(scenario, "greedy-predictive", range(args.seeds))
     hz = _replay.tsc_hz()
     fields = ("observers", "destinations", "prev", "next", "offset", "length", "decisions")
@@ -151,6 +168,7 @@ def main(argv=None) -> dict:
               + f"  | total {row.sum():6.1f} us/plan", flush=True)  # fmt: skip
     data = {
         "scenario": scenario.to_dict(),
+        "changes": changes,
         "controller": "greedy-predictive",
         "seeds": args.seeds,
         "calls_per_repeat": calls,
@@ -160,7 +178,7 @@ def main(argv=None) -> dict:
         "fastest_repeat_total_us": float(best.sum()),
         "fastest_repeat_share": dict(zip(STAGES, (best / best.sum()).tolist(), strict=True)),
     }
-    _common.write("greedy_profile", data, started, load_before)
+    _common.write(args.name, data, started, load_before)
     return data
 
 

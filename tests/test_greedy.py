@@ -274,6 +274,89 @@ def test_close_pairs_of_many_items_agree_with_brute_force_on_a_subset():
     assert a.shape[0] < 10 * m
 
 
+# ------------------------------------------------- nearest goals and seeking, exactly
+def _nearest_brute(x, y, observers, max_moves):
+    """The ``max_moves`` least squared distances, lower index first among equals, ascending."""
+    rows = []
+    for ox, oy in observers:
+        d2 = (x - ox) * (x - ox) + (y - oy) * (y - oy)  # the kernel's expression, elementwise
+        rows.append(np.sort(np.lexsort((np.arange(x.shape[0]), d2))[:max_moves]))
+    return np.array(rows, np.int64).reshape(len(observers), max_moves)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(2, 1500),
+    st.integers(1, 40),
+    st.sampled_from([0.0, 1.0, 150.0, 1e4]),
+    st.integers(0, 2**32 - 1),
+)
+def test_nearest_goals_are_the_nearest_lower_index_first(n, max_moves, extent, seed):
+    """The ring search on a grid (beyond ``NEAREST_BRUTE`` goals) selects exactly what
+    ranking every goal does, ties and duplicates included, observers inside or outside."""
+    max_moves = min(max_moves, n - 1)
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0, extent, n).round(1)  # rounded: equal distances occur
+    y = rng.uniform(0, extent, n).round(1)
+    x[1::7], y[1::7] = x[0], y[0]
+    observers = rng.uniform(-0.2 * extent, 1.2 * extent, (7, 2)).round(1)
+    observers[0] = x[0], y[0]
+    got = kernels.nearest_goals_nb(x, y, observers, max_moves)
+    assert np.array_equal(got, _nearest_brute(x, y, observers, max_moves))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(0, 400),
+    st.integers(0, 300),
+    st.integers(1, 8),
+    st.sampled_from([1.0, 10.0, 30.0]),
+    st.integers(0, 2**32 - 1),
+)
+def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range, seed):
+    """``seek_nb`` (bounds in a heap, uncovered points only) sends every idle observer where
+    the twin's full recount of every candidate does, ties to the lower index included."""
+    rng = np.random.default_rng(seed)
+    n_blocks = 3
+    pb = np.sort(rng.integers(0, n_blocks, n_points))
+    pts = kernels.Points(rng.uniform(0, 150, n_points).round(0),
+                         rng.uniform(0, 150, n_points).round(0),
+                         rng.choice([0, 1, 2, 64], n_points).astype(np.int64), pb,
+                         np.zeros(n_points, np.int64), np.zeros(n_points, np.int64))  # fmt: skip
+    cand = rng.uniform(0, 150, (n_cand, 2)).round(0)
+    if n_cand > 4 and n_points > 0:
+        cand[1] = cand[0]  # equal candidates: the lower index wins
+        cand[2] = pts.px[0], pts.py[0]
+    goals = kernels.Goals(np.zeros(0), np.zeros(0), 0, np.zeros(0, np.int64),
+                          np.zeros(0, np.int64), cand[:, 0].copy(), cand[:, 1].copy())  # fmt: skip
+    observers = rng.uniform(0, 150, (n_obs, 2)).round(0)
+    idle = rng.random(n_obs) < 0.7
+    count = rng.choice([0, 0, 1, 2], n_points).astype(np.int64)
+    dest = rng.uniform(0, 150, (n_obs, 2))
+    r2 = sensor_range * sensor_range
+    grid = kernels.grid_nb(pts, n_blocks, 150.0, 150.0, sensor_range)
+    out_nb, count_nb = dest.copy(), count.copy()
+    kernels.seek_nb(observers, idle, goals, n_blocks, 30.0, pts, count_nb, r2, grid, out_nb)
+    out_np, count_np = dest.copy(), count.copy()
+    greedy.seek_np(observers, idle, cand, 30.0, pts, count_np, r2, out_np)
+    assert np.array_equal(out_nb, out_np)
+    weighted = pts.pw > 0  # points of no weight count for no seeker either way
+    assert np.array_equal(count_nb[weighted], count_np[weighted])
+
+
+def test_kernel_matches_twin_with_many_goals():
+    """Hundreds of goals: the nearest moves are found on a grid, the lists are compact."""
+    scenario = Scenario(n_observers=6, n_targets=80, n_vertices=60, update_rate=0.5)
+    for seed in (0, 1):
+        world = World.build(scenario, seed)
+        state = world.targets.copy()
+        rng = np.random.default_rng(seed)
+        observers = rng.uniform(0, 150, (6, 2))
+        for params in ({"max_paths": 2}, {"max_paths": 2, "max_moves": 40, "idle": "seek"}):
+            a, b = plan_both(world.graph, state, observers, observers, scenario, **params)
+            assert np.array_equal(a, b)
+
+
 @pytest.mark.parametrize(
     "changes",
     [

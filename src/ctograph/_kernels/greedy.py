@@ -651,14 +651,168 @@ def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
         gy[w] = y
 
 
+#: Up to this many goals, :func:`nearest_goals_nb` ranks every goal for every observer.
+NEAREST_BRUTE = 256
+#: Relative margin by which the ring search of :func:`nearest_goals_nb` must clear the cut
+#: (far above the rounding error of a squared distance).
+RING_MARGIN = 1e-9
+
+
+@jit
+def _select_nearest_nb(dist2, index, n, max_moves, out):
+    """The ``max_moves`` of the n items ``index[:n]`` (ascending) of least ``dist2[:n]``:
+    all below the ``max_moves``-th smallest, and at it the first ones; written ascending
+    into ``out[:max_moves]``. Returns that smallest squared distance (the cut)."""
+    cut = np.partition(dist2[:n], max_moves - 1)[max_moves - 1]
+    at_cut = max_moves
+    for i in range(n):
+        if dist2[i] < cut:
+            at_cut -= 1
+    m = 0
+    for i in range(n):
+        if dist2[i] < cut:
+            out[m] = index[i]
+            m += 1
+        elif dist2[i] == cut and at_cut > 0:
+            out[m] = index[i]
+            m += 1
+            at_cut -= 1
+    return cut
+
+
+@jit
+def nearest_goals_nb(x, y, observers, max_moves):
+    """Each observer's ``max_moves`` nearest goals (ties to the lower index), exactly.
+
+    The ranking is by the squared distance from the observer to the goal's
+    first destination (x[c], y[c]); where several share the ``max_moves``-th
+    smallest distance, the lower indices are taken. Up to
+    ``NEAREST_BRUTE`` goals every goal is ranked; beyond, the goals are
+    bucketed on a grid (about 4 a cell, at most ``PAIR_CELLS`` a side) and
+    the cells are searched in square rings around the observer's cell until
+    the cut is nearer than any cell not yet searched: O(N (max_moves + ring
+    cells)) for goals spread over the field instead of O(N n_goal).
+
+    Parameters
+    ----------
+    x, y : ndarray of shape (G,), float64
+        Goals' first destinations, field units, G > max_moves >= 1.
+    observers : ndarray of shape (N, 2), float64
+        Observer positions, field units.
+    max_moves : int
+        Goals kept per observer.
+
+    Returns
+    -------
+    ndarray of shape (N, max_moves), int64
+        Each observer's goals, ascending.
+    """
+    n_goal = x.shape[0]
+    n_obs = observers.shape[0]
+    out = np.empty((n_obs, max_moves), dtype=np.int64)
+    dist2 = np.empty(n_goal)
+    index = np.empty(n_goal, dtype=np.int64)
+    finite = True
+    for c in range(n_goal):
+        if not (math.isfinite(x[c]) and math.isfinite(y[c])):
+            finite = False
+    if n_goal <= NEAREST_BRUTE or not finite:
+        for c in range(n_goal):
+            index[c] = c
+        for k in range(n_obs):
+            for c in range(n_goal):
+                dx = x[c] - observers[k, 0]
+                dy = y[c] - observers[k, 1]
+                dist2[c] = dx * dx + dy * dy
+            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
+        return out
+    x_lo = x.min()
+    y_lo = y.min()
+    extent = max(x.max() - x_lo, y.max() - y_lo)
+    side = min(PAIR_CELLS, 1 + np.int64(math.sqrt(n_goal / 4.0)))
+    cell = extent / side
+    if not cell > 0.0:
+        cell = 1.0
+    nx = np.int64(math.floor((x.max() - x_lo) / cell)) + 1
+    ny = np.int64(math.floor((y.max() - y_lo) / cell)) + 1
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    key = np.empty(n_goal, dtype=np.int64)
+    for c in range(n_goal):
+        gx = min(np.int64(math.floor((x[c] - x_lo) / cell)), nx - 1)
+        gy = min(np.int64(math.floor((y[c] - y_lo) / cell)), ny - 1)
+        key[c] = gy * nx + gx
+        start[key[c] + 1] += 1
+    for i in range(nx * ny):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    order = np.empty(n_goal, dtype=np.int64)
+    for c in range(n_goal):  # in index order: each cell's goals ascending
+        order[fill[key[c]]] = c
+        fill[key[c]] += 1
+    found = np.empty(n_goal, dtype=np.int64)
+    for k in range(n_obs):
+        ox = observers[k, 0]
+        oy = observers[k, 1]
+        if not (math.isfinite(ox) and math.isfinite(oy)):
+            for c in range(n_goal):
+                index[c] = c
+                dx = x[c] - ox
+                dy = y[c] - oy
+                dist2[c] = dx * dx + dy * dy
+            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
+            continue
+        # the observer's cell, clamped to the grid: a goal in a cell r + 1 rings away is
+        # more than r cells away from it along x or y
+        cx0 = min(max(np.int64(math.floor((ox - x_lo) / cell)), 0), nx - 1)
+        cy0 = min(max(np.int64(math.floor((oy - y_lo) / cell)), 0), ny - 1)
+        n_found = 0
+        r = 0
+        while True:
+            for yy in range(max(cy0 - r, 0), min(cy0 + r, ny - 1) + 1):
+                if yy == cy0 - r or yy == cy0 + r:  # the ring's bottom or top row: all new
+                    lo = yy * nx + max(cx0 - r, 0)
+                    hi = yy * nx + min(cx0 + r, nx - 1) + 1
+                    for i in range(start[lo], start[hi]):
+                        found[n_found] = order[i]
+                        n_found += 1
+                    continue
+                for xx in (cx0 - r, cx0 + r):  # a row inside: its left and right cells
+                    if 0 <= xx < nx:
+                        for i in range(start[yy * nx + xx], start[yy * nx + xx + 1]):
+                            found[n_found] = order[i]
+                            n_found += 1
+            everything = cx0 - r <= 0 and cy0 - r <= 0 and cx0 + r >= nx - 1 and cy0 + r >= ny - 1
+            if n_found >= max_moves:
+                reach = r * cell
+                for i in range(n_found):
+                    dx = x[found[i]] - ox
+                    dy = y[found[i]] - oy
+                    dist2[i] = dx * dx + dy * dy
+                cut = np.partition(dist2[:n_found], max_moves - 1)[max_moves - 1]
+                if everything or cut < reach * reach * (1.0 - RING_MARGIN):
+                    break
+            elif everything:
+                break
+            r += 1
+        found[:n_found].sort()
+        for i in range(n_found):
+            dx = x[found[i]] - ox
+            dy = y[found[i]] - oy
+            dist2[i] = dx * dx + dy * dy
+        _select_nearest_nb(dist2, found, n_found, max_moves, out[k])
+    return out
+
+
 @jit
 def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
-    """Cover lists of all moves, in CSR form, which moves are considered, and their bonus.
+    """The considered moves, their cover lists in CSR form, and their bonus.
 
     Move ``k * width + c`` (``width = A + C + 2``: the anchors and fixed points
     of ``goals``, stay, keep) is observer k's move c, in the order of
-    :func:`move_goals_nb`. It covers the points within SR of where the
-    observer is at each block (``params.travel``: along its flight at
+    :func:`move_goals_nb`. Only the considered moves are listed, observer
+    after observer, each observer's by column: the per-move arrays are indexed
+    by that position i, so that nothing is O(N width). A move covers the
+    points within SR of where the observer is at each block (``params.travel``: along its flight at
     ``params.speed``, window after window of ``params.period`` steps; else at
     its first destination from the start).
 
@@ -680,23 +834,22 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
 
     Returns
     -------
-    mstart : ndarray of shape (n_moves + 1,), int64
-        Offsets of each move's points in ``mpts`` (empty for the moves not considered).
+    mstart : ndarray of shape (n_considered + 1,), int64
+        Offsets of each considered move's points in ``mpts``.
     mpts : ndarray, int64
         Indices of the points each move covers (each point at most once per move).
-    valid : ndarray of shape (n_moves,), bool
-        Whether the move is considered: stay and keep always; tracking and
-        fixed-point moves, if ``params.max_moves > 0``, only if their first
-        destination is among the observer's ``max_moves`` nearest (then lower
-        index).
-    bonus : ndarray of shape (n_moves,), int64
-        The quantised ``params.commit`` for the considered moves whose first
-        destination is within ``KEEP_RADIUS * SR`` of the observer's current
-        destination (it keeps to its plan), else 0.
+    bonus : ndarray of shape (n_considered,), int64
+        The quantised ``params.commit`` for the moves whose first destination is
+        within ``KEEP_RADIUS * SR`` of the observer's current destination (it
+        keeps to its plan), else 0.
     ostart : ndarray of shape (N + 1,), int64
         Offsets of each observer's considered moves in ``considered``.
-    considered : ndarray, int64
-        The considered moves, observer after observer, each observer's in column order.
+    considered : ndarray of shape (n_considered,), int64
+        The considered moves ``k * width + c``, observer after observer, each
+        observer's in column order: stay and keep always; tracking and
+        fixed-point moves, if ``0 < params.max_moves < A + C``, only if their
+        first destination is among the observer's ``max_moves`` nearest
+        (:func:`nearest_goals_nb`), else all.
     """
     ax = goals.ax
     ay = goals.ay
@@ -728,7 +881,6 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     n_fixed = cx.shape[0]
     n_obs = observers.shape[0]
     width = n_anchor + n_fixed + 2
-    n_moves = n_obs * width
     n_windows = window_blocks.shape[0]
     n_goal = n_anchor + n_fixed
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
@@ -755,42 +907,31 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     # squared distance of the first destination), stay, keep
     limited = 0 < max_moves < n_goal
     per_observer = (max_moves if limited else n_goal) + 2
-    valid = np.zeros(n_moves, dtype=np.bool_)
     ostart = np.zeros(n_obs + 1, dtype=np.int64)
     considered = np.empty(n_obs * per_observer, dtype=np.int64)
-    dist2 = np.empty(n_goal)
+    nearest = np.empty((0, 0), dtype=np.int64)
+    if limited:
+        nearest = nearest_goals_nb(
+            np.ascontiguousarray(goal_x[:, 0]), np.ascontiguousarray(goal_y[:, 0]), observers,
+            max_moves,
+        )  # fmt: skip
     n_considered = 0
     for k in range(n_obs):
         row = k * width
         if limited:
-            for c in range(n_goal):
-                dx = goal_x[c, 0] - observers[k, 0]
-                dy = goal_y[c, 0] - observers[k, 1]
-                dist2[c] = dx * dx + dy * dy
-            # the max_moves-th smallest distance; below it all, at it the first ones
-            cut = np.partition(dist2, max_moves - 1)[max_moves - 1]
-            at_cut = max_moves
-            for c in range(n_goal):
-                if dist2[c] < cut:
-                    at_cut -= 1
-            for c in range(n_goal):
-                if dist2[c] < cut:
-                    valid[row + c] = True
-                elif dist2[c] == cut and at_cut > 0:
-                    valid[row + c] = True
-                    at_cut -= 1
+            for i in range(max_moves):
+                considered[n_considered] = row + nearest[k, i]
+                n_considered += 1
         else:
             for c in range(n_goal):
-                valid[row + c] = True
-        valid[row + n_goal] = True
-        valid[row + n_goal + 1] = True
-        for c in range(width):
-            if valid[row + c]:
                 considered[n_considered] = row + c
                 n_considered += 1
+        considered[n_considered] = row + n_goal
+        considered[n_considered + 1] = row + n_goal + 1
+        n_considered += 2
         ostart[k + 1] = n_considered
-    mstart = np.zeros(n_moves + 1, dtype=np.int64)
-    bonus = np.zeros(n_moves, dtype=np.int64)
+    mstart = np.zeros(n_considered + 1, dtype=np.int64)
+    bonus = np.zeros(n_considered, dtype=np.int64)
     buf = np.empty(max(1024, 2 * n_points), dtype=np.int64)
     gx = np.empty(n_windows)
     gy = np.empty(n_windows)
@@ -803,13 +944,10 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     memo = np.empty(max(1024, n_points), dtype=np.int64)
     n_memo = 0
     n = 0
-    done = 0  # moves whose mstart is written
     for i_move in range(n_considered):
         mv = considered[i_move]
         k = mv // width
         c = mv - k * width
-        for skipped in range(done, mv):  # moves not considered cover nothing
-            mstart[skipped + 1] = n
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
             grown = np.empty(max(2 * buf.shape[0], n + n_points), dtype=np.int64)
             grown[:n] = buf[:n]
@@ -826,7 +964,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         dx = gx[0] - destinations[k, 0]
         dy = gy[0] - destinations[k, 1]
         if dx * dx + dy * dy <= keep2:
-            bonus[mv] = commit
+            bonus[i_move] = commit
         # where the observer is at each block: window w (steps w P + 1 .. (w + 1) P)
         # flies straight from where it began toward that window's destination
         if not travel:
@@ -892,11 +1030,8 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                     memo[n_memo] = buf[i]
                     n_memo += 1
                 memo_end[key] = n_memo
-        mstart[mv + 1] = n
-        done = mv + 1
-    for skipped in range(done, n_moves):
-        mstart[skipped + 1] = n
-    return mstart, buf[:n], valid, bonus, ostart, considered[:n_considered]
+        mstart[i_move + 1] = n
+    return mstart, buf[:n], bonus, ostart, considered[:n_considered]
 
 
 @jit
@@ -905,13 +1040,15 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
 
     A move's value is its marginal gain, plus its ``bonus`` if that gain is
     positive. Observer k's moves are ``considered[ostart[k]:ostart[k + 1]]``
-    (``k * width + c``, c ascending); ``chosen[k]`` receives its move column
-    c (or -1: no move gains). Each round takes the best move of a not yet
-    served observer, first in (observer, move) order among equals.
+    (``k * width + c``, c ascending), move i's points ``mpts[mstart[i]:mstart[i
+    + 1]]`` (:func:`covers_nb`); ``chosen[k]`` receives its move column c (or
+    -1: no move gains). Each round takes the best move of a not yet served
+    observer, first in (observer, move) order among equals.
     """
     n_obs = ostart.shape[0] - 1
     n_points = pw.shape[0]
-    gain = np.zeros(mstart.shape[0] - 1, dtype=np.int64)
+    n_considered = considered.shape[0]
+    gain = np.zeros(n_considered, dtype=np.int64)
     # inverse index: point -> moves covering it
     istart = np.zeros(n_points + 1, dtype=np.int64)
     for i in range(mpts.shape[0]):
@@ -920,15 +1057,14 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
         istart[p + 1] += istart[p]
     fill = istart[:-1].copy()
     imoves = np.empty(mpts.shape[0], dtype=np.int64)
-    for i_move in range(considered.shape[0]):
-        mv = considered[i_move]
+    for i_move in range(n_considered):
         g = 0
-        for i in range(mstart[mv], mstart[mv + 1]):
+        for i in range(mstart[i_move], mstart[i_move + 1]):
             p = mpts[i]
             g += pw[p]
-            imoves[fill[p]] = mv
+            imoves[fill[p]] = i_move
             fill[p] += 1
-        gain[mv] = g
+        gain[i_move] = g
     covered = np.zeros(n_points, dtype=np.bool_)
     chosen[:] = -1
     for _ in range(n_obs):
@@ -938,16 +1074,16 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
             if chosen[k] >= 0:
                 continue
             for i_move in range(ostart[k], ostart[k + 1]):
-                mv = considered[i_move]
-                if gain[mv] <= 0:
+                if gain[i_move] <= 0:
                     continue
-                value = gain[mv] + bonus[mv]
+                value = gain[i_move] + bonus[i_move]
                 if value > best_gain:
                     best_gain = value
-                    best = mv
+                    best = i_move
         if best < 0:
             break
-        chosen[best // width] = best % width
+        mv = considered[best]
+        chosen[mv // width] = mv % width
         for i in range(mstart[best], mstart[best + 1]):
             p = mpts[i]
             if covered[p]:
@@ -957,10 +1093,25 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
                 gain[imoves[q]] -= pw[p]
 
 
+@inline
+def move_index_nb(ostart, considered, width, k, c):
+    """Position of observer k's move column c in ``considered`` (-1: not considered)."""
+    if c < 0:
+        return -1
+    lo = ostart[k]
+    hi = ostart[k + 1]
+    mv = k * width + c
+    i = lo + np.searchsorted(considered[lo:hi], mv)
+    if i < hi and considered[i] == mv:
+        return i
+    return -1
+
+
 @jit
 def add_nb(mstart, mpts, pw, count, mv, step):
-    """Add ``step`` (+1 or -1) to the cover count of move mv's points; returns the weight
-    of the points whose count went from 0 to 1 (adding) or from 1 to 0 (removing)."""
+    """Add ``step`` (+1 or -1) to the cover count of move mv's points (mv a position in the
+    lists of :func:`covers_nb`); returns the weight of the points whose count went from 0
+    to 1 (adding) or from 1 to 0 (removing)."""
     g = 0
     for i in range(mstart[mv], mstart[mv + 1]):
         p = mpts[i]
@@ -977,7 +1128,7 @@ def add_nb(mstart, mpts, pw, count, mv, step):
 
 @jit
 def local_search_nb(
-    mstart, mpts, valid, bonus, pw, width, n_goal, ostart, considered, sweeps, swaps, chosen,
+    mstart, mpts, bonus, pw, width, n_goal, ostart, considered, sweeps, swaps, chosen,
 ):  # fmt: skip
     """Improve ``chosen`` in place; returns the (n_points,) int64 count of chosen moves per point.
 
@@ -989,41 +1140,41 @@ def local_search_nb(
     if both exchanged moves are considered and the two add strictly more so
     (each valued as added after the other observers, k1's first). Observer
     k's considered moves are ``considered[ostart[k]:ostart[k + 1]]``, as
-    returned by :func:`covers_nb`.
+    returned by :func:`covers_nb`, which the per-move arrays follow.
     """
     n_obs = ostart.shape[0] - 1
     count = np.zeros(pw.shape[0], dtype=np.int64)
+    at = np.empty(n_obs, dtype=np.int64)  # position of each observer's chosen move, or -1
     for k in range(n_obs):
-        if chosen[k] >= 0:
-            add_nb(mstart, mpts, pw, count, k * width + chosen[k], 1)
+        at[k] = move_index_nb(ostart, considered, width, k, chosen[k])
+        if at[k] >= 0:
+            add_nb(mstart, mpts, pw, count, at[k], 1)
     for _ in range(sweeps):
         changed = False
         for k in range(n_obs):
             current = 0
-            if chosen[k] >= 0:
-                mv = k * width + chosen[k]
-                current = add_nb(mstart, mpts, pw, count, mv, -1)
+            if at[k] >= 0:
+                current = add_nb(mstart, mpts, pw, count, at[k], -1)
                 if current > 0:
-                    current += bonus[mv]
-            best = chosen[k]
+                    current += bonus[at[k]]
+            best = at[k]
             best_gain = current
             for i_move in range(ostart[k], ostart[k + 1]):
-                mv = considered[i_move]
-                c = mv - k * width
                 g = 0
-                for i in range(mstart[mv], mstart[mv + 1]):
+                for i in range(mstart[i_move], mstart[i_move + 1]):
                     p = mpts[i]
                     g += pw[p] * np.int64(count[p] == 0)  # branch-free: unpredictable
                 if g > 0:
-                    g += bonus[mv]
+                    g += bonus[i_move]
                 if g > best_gain:
                     best_gain = g
-                    best = c
-            if best != chosen[k]:
+                    best = i_move
+            if best != at[k]:
                 changed = True
-                chosen[k] = best
-            if chosen[k] >= 0:
-                add_nb(mstart, mpts, pw, count, k * width + chosen[k], 1)
+                at[k] = best
+                chosen[k] = considered[best] - k * width
+            if at[k] >= 0:
+                add_nb(mstart, mpts, pw, count, at[k], 1)
         if not changed:
             break
     for _ in range(swaps):
@@ -1034,11 +1185,11 @@ def local_search_nb(
                 c2 = chosen[k2]
                 if c1 < 0 or c2 < 0 or c1 >= n_goal or c2 >= n_goal or c1 == c2:
                     continue
-                a = k1 * width + c1
-                b = k2 * width + c2
-                a2 = k1 * width + c2
-                b2 = k2 * width + c1
-                if not (valid[a2] and valid[b2]):
+                a = at[k1]
+                b = at[k2]
+                a2 = move_index_nb(ostart, considered, width, k1, c2)
+                b2 = move_index_nb(ostart, considered, width, k2, c1)
+                if a2 < 0 or b2 < 0:
                     continue
                 add_nb(mstart, mpts, pw, count, a, -1)
                 add_nb(mstart, mpts, pw, count, b, -1)
@@ -1051,6 +1202,8 @@ def local_search_nb(
                 if new > now:
                     chosen[k1] = c2
                     chosen[k2] = c1
+                    at[k1] = a2
+                    at[k2] = b2
                     changed = True
                 else:
                     add_nb(mstart, mpts, pw, count, a2, -1)
@@ -1069,7 +1222,8 @@ def _with_bonus(gain, bonus):
 
 @inline
 def contributes_nb(mstart, mpts, pw, count, mv):
-    """Whether move mv covers a point of positive weight that no other chosen move covers."""
+    """Whether move mv (a position in the lists of :func:`covers_nb`) covers a point of
+    positive weight that no other chosen move covers."""
     for i in range(mstart[mv], mstart[mv + 1]):
         p = mpts[i]
         if count[p] == 1 and pw[p] > 0:
@@ -1330,14 +1484,14 @@ def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rule
     n_anchor = first.shape[0]
     goals = Goals(ax, ay, m, first, second, cx, cy)
 
-    mstart, mpts, valid, bonus, ostart, considered = covers_nb(
+    mstart, mpts, bonus, ostart, considered = covers_nb(
         observers, destinations, goals, params, pts, grid, sensor_range
     )
     width_moves = n_anchor + n_fixed + 2
     chosen = np.empty(n_obs, dtype=np.int64)
     greedy_nb(mstart, mpts, bonus, pw, width_moves, ostart, considered, chosen)
     count = local_search_nb(
-        mstart, mpts, valid, bonus, pw, width_moves, n_anchor + n_fixed, ostart, considered,
+        mstart, mpts, bonus, pw, width_moves, n_anchor + n_fixed, ostart, considered,
         params.local_sweeps, params.swap_sweeps, chosen,
     )  # fmt: skip
 
@@ -1346,10 +1500,11 @@ def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rule
     gy = np.empty(n_windows)
     for k in range(n_obs):
         c = chosen[k]
-        if c < 0 or not contributes_nb(mstart, mpts, pw, count, k * width_moves + c):
+        at = move_index_nb(ostart, considered, width_moves, k, c)
+        if c < 0 or not contributes_nb(mstart, mpts, pw, count, at):
             idle[k] = True
             if c >= 0:  # it adds nothing: release its points
-                add_nb(mstart, mpts, pw, count, k * width_moves + c, -1)
+                add_nb(mstart, mpts, pw, count, at, -1)
             src = observers if idle_rule == STAY else destinations
             out[k, 0] = src[k, 0]
             out[k, 1] = src[k, 1]
