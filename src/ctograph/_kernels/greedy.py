@@ -885,24 +885,23 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     n_goal = n_anchor + n_fixed
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
     n_cells = nx * ny
-    # every goal's destination in each window, shared by all observers (move_goals_nb)
-    goal_x = np.empty((n_goal, n_windows))
-    goal_y = np.empty((n_goal, n_windows))
+    # every goal's destination in the first window, by which the nearest are ranked (the
+    # later windows' are worked out for the considered moves only: move_goals_nb)
+    first_x = np.empty(n_goal)
+    first_y = np.empty(n_goal)
+    i0 = window_blocks[0] * n_targets
     for c in range(n_anchor):
         a = first[c]
         a2 = second[c]
-        for w in range(n_windows):
-            i = window_blocks[w] * n_targets
-            if a2 < 0:
-                goal_x[c, w] = ax[i + a]
-                goal_y[c, w] = ay[i + a]
-            else:
-                goal_x[c, w] = 0.5 * (ax[i + a] + ax[i + a2])
-                goal_y[c, w] = 0.5 * (ay[i + a] + ay[i + a2])
+        if a2 < 0:
+            first_x[c] = ax[i0 + a]
+            first_y[c] = ay[i0 + a]
+        else:
+            first_x[c] = 0.5 * (ax[i0 + a] + ax[i0 + a2])
+            first_y[c] = 0.5 * (ay[i0 + a] + ay[i0 + a2])
     for c in range(n_fixed):
-        for w in range(n_windows):
-            goal_x[n_anchor + c, w] = cx[c]
-            goal_y[n_anchor + c, w] = cy[c]
+        first_x[n_anchor + c] = cx[c]
+        first_y[n_anchor + c] = cy[c]
     # which moves are considered: the max_moves nearest goals (a stable ranking by the
     # squared distance of the first destination), stay, keep
     limited = 0 < max_moves < n_goal
@@ -911,10 +910,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     considered = np.empty(n_obs * per_observer, dtype=np.int64)
     nearest = np.empty((0, 0), dtype=np.int64)
     if limited:
-        nearest = nearest_goals_nb(
-            np.ascontiguousarray(goal_x[:, 0]), np.ascontiguousarray(goal_y[:, 0]), observers,
-            max_moves,
-        )  # fmt: skip
+        nearest = nearest_goals_nb(first_x, first_y, observers, max_moves)
     n_considered = 0
     for k in range(n_obs):
         row = k * width
@@ -938,9 +934,18 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     qx = np.empty(n_blocks)
     qy = np.empty(n_blocks)
     there = np.empty(n_blocks, dtype=np.bool_)
-    # the points of each (goal, block) looked up at the goal's own place, in ``memo``
-    memo_start = np.full(n_goal * n_blocks, -1, dtype=np.int64)
-    memo_end = np.empty(n_goal * n_blocks, dtype=np.int64)
+    # the points of each (goal, block) looked up at the goal's own place, in ``memo``, for
+    # the goals of considered moves (``used``, ascending; the rest have no slot)
+    n_shared = 0
+    shared_goals = np.empty(n_considered, dtype=np.int64)
+    for i_move in range(n_considered):
+        c = considered[i_move] % width
+        if c < n_goal:
+            shared_goals[n_shared] = c
+            n_shared += 1
+    used = np.unique(shared_goals[:n_shared])
+    memo_start = np.full(used.shape[0] * n_blocks, -1, dtype=np.int64)
+    memo_end = np.empty(used.shape[0] * n_blocks, dtype=np.int64)
     memo = np.empty(max(1024, n_points), dtype=np.int64)
     n_memo = 0
     n = 0
@@ -952,10 +957,24 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             grown = np.empty(max(2 * buf.shape[0], n + n_points), dtype=np.int64)
             grown[:n] = buf[:n]
             buf = grown
+        slot = -1
         if c < n_goal:
-            for w in range(n_windows):
-                gx[w] = goal_x[c, w]
-                gy[w] = goal_y[c, w]
+            slot = np.searchsorted(used, c)
+            if c < n_anchor:  # as move_goals_nb
+                a = first[c]
+                a2 = second[c]
+                for w in range(n_windows):
+                    i = window_blocks[w] * n_targets
+                    if a2 < 0:
+                        gx[w] = ax[i + a]
+                        gy[w] = ay[i + a]
+                    else:
+                        gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
+                        gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
+            else:
+                for w in range(n_windows):
+                    gx[w] = cx[c - n_anchor]
+                    gy[w] = cy[c - n_anchor]
         else:
             src = observers if c == n_goal else destinations
             for w in range(n_windows):
@@ -998,7 +1017,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             if shared:
                 # at goal c's own place of block b, which depends on (c, b) only: the
                 # points there were looked up by an earlier observer, or are now
-                key = c * n_blocks + b
+                key = slot * n_blocks + b
                 if memo_start[key] >= 0:
                     for i in range(memo_start[key], memo_end[key]):
                         buf[n] = memo[i]
