@@ -1,7 +1,7 @@
 """``greedy-predictive`` side by side with a pinned revision, in one process.
 
 The baseline is a git revision of this repository (``--base``, by default
-the last revision before the planner's second round of optimisation),
+the last revision before the planner's third round of optimisation),
 exported with ``git archive`` into a temporary directory and renamed
 ``ctograph_base`` (every ``ctograph`` module name in its source rewritten),
 so that both packages are imported into the same interpreter, each with its
@@ -21,7 +21,7 @@ rounds. Per-plan latency is ``bench_plan.py``'s.
 
 Usage::
 
-    python benchmarks/bench_greedy_pair.py [--base db9c173] [--rounds 20] [--seeds 10]
+    python benchmarks/bench_greedy_pair.py [--base ababe40] [--rounds 20] [--seeds 10]
     python benchmarks/bench_greedy_pair.py --set n_observers=100 --set n_targets=1000 \
         --set n_vertices=5000 --set n_steps=100 --rounds 3 --seeds 2 --name greedy_pair_large
 
@@ -46,8 +46,8 @@ _common.setup_env()
 
 import numpy as np  # noqa: E402
 
-#: The last revision before the planner's second round of optimisation.
-BASE = "db9c173"
+#: The last revision before the planner's third round of optimisation (the second's: db9c173).
+BASE = "ababe40"
 CONTROLLER = "greedy-predictive"
 #: ``ctograph`` as a module name (``import ctograph``, ``from ctograph.x``, ``"ctograph.x"``).
 MODULE_NAME = re.compile(r"\bctograph(?=[.\s\"'])")

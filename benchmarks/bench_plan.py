@@ -29,6 +29,7 @@ repeats (interference filtered out).
 Usage::
 
     python benchmarks/bench_plan.py [--seeds 10] [--repeats 3] [--controllers hch,hchp]
+    python benchmarks/bench_plan.py --controllers greedy-predictive --name plan_latency_greedy
 """
 
 from __future__ import annotations
@@ -107,6 +108,7 @@ def main(argv=None) -> dict:
     p.add_argument("--seeds", type=int, default=10, help="runs of the base configuration")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--controllers", default="", help="comma-separated; default all compiled")
+    p.add_argument("--name", default="plan_latency", help="name of the result file")
     args = p.parse_args(argv)
     started, load_before = time.time(), _common.load()
     names = [c for c in args.controllers.split(",") if c] or compiled_controllers()
@@ -135,7 +137,7 @@ def main(argv=None) -> dict:
         "repeats": args.repeats,
         "controllers": results,
     }
-    _common.write("plan_latency", data, started, load_before)
+    _common.write(args.name, data, started, load_before)
     return data
 
 

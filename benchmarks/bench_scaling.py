@@ -25,7 +25,7 @@ Usage::
 ``--planners``: ``kmeans``, ``hchp`` and ``greedy-predictive`` (with ``hold``
 for the net plan cost) for N = 12..500, M = 24..10,000, V = 40..20,000, then
 (axis ``L``) ``greedy-predictive`` on one world of N = 100, M = 1,000,
-V = 5,000: the CPU time of its first two plans (:func:`large_point`); written
+V = 5,000: the CPU time of its first plan and of the 4 after it (:func:`large_point`); written
 to ``benchmarks/results/scaling_planners.json`` (axes not run are kept).
 
 Axes not run are kept from the previous ``benchmarks/results/scaling.json``.
@@ -64,6 +64,8 @@ PLANNER_AXES = {
 }
 #: ``--planners``: one large world, where ``greedy-predictive``'s plans are timed call by call.
 LARGE = {"n_observers": 100, "n_targets": 1000, "n_vertices": 5000}
+#: Plans after the first timed on the :data:`LARGE` world (their mean).
+LATER_PLANS = 4
 QUICK = {
     "N": [12, 100, 1000],
     "M": [24, 1000, 100_000],
@@ -150,16 +152,17 @@ def world_parts(n_vertices: int, seed: int = 0) -> dict:
 
 
 def large_point(seed: int = 0) -> dict:
-    """``greedy-predictive`` on the :data:`LARGE` world: CPU time of its first two plans.
+    """``greedy-predictive`` on the :data:`LARGE` world: CPU time of its first plans.
 
-    Runs of 1 step (one plan, at step 0) and of ``period + 1`` steps (two
-    plans) on the same prebuilt world; the second plan's cost is their
-    difference (with ``period`` steps of simulation, negligible beside it).
+    Runs of 1 step (one plan, at step 0) and of ``4 period + 1`` steps (five
+    plans) on the same prebuilt world; the first plan's cost is the first
+    run's, each later plan's the mean of their difference over 4 plans (with
+    ``4 period`` steps of simulation, negligible beside it).
     """
     s = Scenario().replace(**LARGE)
     w, build_s, _ = _common.cpu_seconds(World.build, s, seed)
     out = {**LARGE, "seed": seed, "world_build_s": build_s, "runs": []}
-    for steps in (1, s.period + 1):
+    for steps in (1, LATER_PLANS * s.period + 1):
         run = s.replace(n_steps=steps)
         r, wall, cpu = _common.cpu_seconds(
             simulate,
@@ -170,10 +173,11 @@ def large_point(seed: int = 0) -> dict:
         )
         out["runs"].append({"n_steps": steps, "n_plans": r.n_plans, "cpu_s": cpu, "wall_s": wall})
     first, both = out["runs"][0]["cpu_s"], out["runs"][1]["cpu_s"]
-    out["first_plan_cpu_s"], out["second_plan_cpu_s"] = first, both - first
+    later = (both - first) / LATER_PLANS
+    out["first_plan_cpu_s"], out["later_plan_cpu_s"] = first, later
     print(f"N={LARGE['n_observers']} M={LARGE['n_targets']} V={LARGE['n_vertices']}: "
-          f"greedy-predictive first plan {first:.2f} s CPU, second {both - first:.2f} s",
-          flush=True)  # fmt: skip
+          f"greedy-predictive first plan {first * 1e3:.1f} ms CPU, the next {LATER_PLANS} "
+          f"{later * 1e3:.1f} ms each", flush=True)  # fmt: skip
     return out
 
 

@@ -389,6 +389,10 @@ def close_pairs_nb(x, y, present, reach2):
         return first[:0], second[:0]
     n_pairs = 0
     if n_present <= PAIR_BRUTE:  # few items: every pair, in (a, b) order, costs less than a grid
+        # room for every pair: no array is replaced inside the loops (numba's code then
+        # counts references at every access: 40x the loop's time at M = 24)
+        first = np.empty(n_present * (n_present - 1) // 2, dtype=np.int64)
+        second = np.empty(n_present * (n_present - 1) // 2, dtype=np.int64)
         for a in range(n):
             if not present[a]:
                 continue
@@ -398,9 +402,6 @@ def close_pairs_nb(x, y, present, reach2):
                 dx = x[b] - x[a]
                 dy = y[b] - y[a]
                 if dx * dx + dy * dy <= reach2:
-                    if n_pairs == first.shape[0]:
-                        first = np.concatenate((first, np.empty_like(first)))
-                        second = np.concatenate((second, np.empty_like(second)))
                     first[n_pairs] = a
                     second[n_pairs] = b
                     n_pairs += 1
