@@ -49,6 +49,7 @@ from ctograph._kernels.loop import command_nb, is_update_nb, physics_nb
 from ctograph._kernels.planner import kernel_of, plan
 from ctograph._kernels.prediction import predict_packed_nb
 from ctograph._kernels.state import COMMANDS, STEP, Keys, State, TargetState, new_work
+from ctograph._kernels.traffic import no_traffic_nb
 from ctograph.controllers import ControllerSpec
 from ctograph.controllers.compiled import CompiledController, rules_of
 from ctograph.simulation import simulate
@@ -221,8 +222,9 @@ def _replay_nb(params, work, key, calls, obs, dest, tx, prev, nxt, offset, lengt
     clock = np.zeros(2, dtype=np.int64)
     for i in range(calls.shape[0]):
         clock[1] = calls[i]
+        # every field given: a NamedTuple's defaults are not filled in inside compiled code
         state = State(obs[i], dest[i], TargetState(prev[i], nxt[i], offset[i], length[i],
-                      decisions[i]), tx[i], clock)  # fmt: skip
+                      decisions[i]), tx[i], clock, no_traffic_nb())  # fmt: skip
         c0 = cycles_nb()
         plan(params, work, calls[i], key, state, graph, rules, out)
         c1 = cycles_nb()
