@@ -33,7 +33,9 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   Dask worker and in-process); skipped without distributed, extra ``[dask]``;
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
-  (``profile_greedy.py``);
+  (``profile_greedy.py``), ``greedy-profile-large`` (the same on the large
+  world N = 100, M = 1,000, V = 5,000), ``plan-greedy`` (``bench_plan.py`` for
+  ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
 - ``hchp-oracle-reach`` (``hchp_oracle_reach.py``: hchp's oracle loss on
   Helsinki trips against reach and horizon, quoted by docs/traffic.md);
 - ``traffic-compare``, ``traffic-compare-sumo`` and ``traffic-compare-osm``
@@ -172,6 +174,8 @@ class Step:
         return [sys.executable, str(_common.BENCH / self.script), *args]
 
 
+#: ``greedy-predictive``'s large world (``bench_scaling.LARGE``), for ``profile_greedy.py``.
+_LARGE = ("--set", "n_observers=100", "--set", "n_targets=1000", "--set", "n_vertices=5000")
 _CLUSTER = ("--runs", "20000", "--steps", "100")
 _CLUSTER_QUICK = ("--runs", "400", "--steps", "20", "--rounds", "1")
 _SUMO = _needs("traffic", "libsumo", "sumolib")
@@ -216,6 +220,14 @@ STEPS = [
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
          ("--seeds", "1", "--repeats", "1"), ("greedy_profile",)),
+    Step("greedy-profile-large", "profile_greedy.py", (*_LARGE, "--set", "n_steps=9", "--seeds",
+         "1", "--repeats", "3", "--name", "greedy_profile_large"),
+         (*_LARGE, "--set", "n_steps=1", "--seeds", "1", "--repeats", "1", "--name",
+          "greedy_profile_large"), ("greedy_profile_large",)),
+    Step("plan-greedy", "bench_plan.py", ("--controllers", "greedy-predictive", "--seeds", "10",
+         "--repeats", "3", "--name", "plan_latency_greedy"),
+         ("--controllers", "greedy-predictive", "--seeds", "1", "--repeats", "1", "--name",
+          "plan_latency_greedy"), ("plan_latency_greedy",)),
     Step("traffic-compare", "traffic_compare.py", (),
          ("--seeds", "2", "--quality-seeds", "1", "--steps", "200",
           "--out", str(QUICK / "traffic-results.md")), ("traffic",)),
