@@ -779,6 +779,9 @@ def traffic_speed() -> str:
         rows.append(_row([f"{m:,}, {n:,}", *(_rate(r[v]["median"]) for v in variants)]))
     rt = d["results"].get("route_table_seconds")
     extra = f" Building the route table of the map: {_dur(rt['median'])} (median)." if rt else ""
+    by_time = d["results"].get("route_table_by_time_seconds")
+    if by_time:
+        extra += f" By travel time (road speeds): {_dur(by_time['median'])} (median)."
     return (
         f"Steps per second of whole compiled runs of {d['steps']:,} steps, medians of "
         f"{d['results'][sizes[0]][variants[0]]['n']} repeats:\n\n"

@@ -36,13 +36,19 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   (``profile_greedy.py``), ``greedy-profile-large`` (the same on the large
   world N = 100, M = 1,000, V = 5,000), ``plan-greedy`` (``bench_plan.py`` for
   ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
+- ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
+  ``hch``/``hchp`` per plan against N and the tie-break's paths; the "before"
+  side of docs/performance.md needs an export of the older revision, run by
+  hand), ``hchp-profile`` (``profile_hchp.py``: the stages of an ``hchp`` plan);
 - ``hchp-oracle-reach`` (``hchp_oracle_reach.py``: hchp's oracle loss on
   Helsinki trips against reach and horizon, quoted by docs/traffic.md);
 - ``traffic-compare``, ``traffic-compare-sumo`` and ``traffic-compare-osm``
   (``traffic_compare.py``: rho and prediction quality; it writes
   docs/traffic-results.md; the second adds the SUMO motion, extra ``[traffic]``;
   the third SUMO on the net built from ``Helsinki.osm.pbf``, found as for
-  ``roads``, and skipped without it).
+  ``roads``, and skipped without it); ``traffic-compare-speeds``,
+  ``traffic-compare-sumo-speeds`` and ``traffic-compare-osm-speeds``: the same
+  on the map's road speeds (``--speeds``, docs/traffic.md "Road speeds").
 
 Then, unless ``--quick`` or nothing ran, it draws the figures (``plots.py``) and refills the
 tables of docs/performance.md and docs/traffic.md (``docs.py``). A skipped step
@@ -52,7 +58,8 @@ results of the chosen steps took (the ``seconds`` of each JSON): on this
 machine, 2 cores shared with other work, the full run takes about 50 minutes
 (the stored results sum to 41, without two runs whose durations were not
 stored: see benchmarks/README.md), of which ``traffic-compare-osm`` about 8,
-``roads`` about 7 and the two cluster steps about 5.
+``roads`` about 7 and the two cluster steps about 5; the three road-speed comparisons
+(``*-speeds``) add about 20 (6.4, 7.7 and 5.7 minutes at load averages 3-7).
 ``bench_compile.py`` measures this tree only (``after``); the figures
 ``before`` come from ``bench_compile.py --source REV``. A comparison with a
 pinned baseline is ``against.py``, not run here. ``--quick`` writes to
@@ -228,6 +235,17 @@ STEPS = [
          "--repeats", "3", "--name", "plan_latency_greedy"),
          ("--controllers", "greedy-predictive", "--seeds", "1", "--repeats", "1", "--name",
           "plan_latency_greedy"), ("plan_latency_greedy",)),
+    Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
+         ("--label", "after", "--ns", "12,50,100", "--steps", "40", "--repeats", "1"),
+         ("tiebreak-after",)),
+    Step("tiebreak-single", "bench_tiebreak.py", ("--label", "after-single", "--perturb", "single"),
+         ("--label", "after-single", "--perturb", "single", "--ns", "12,50,100", "--steps", "40",
+          "--repeats", "1"), ("tiebreak-after-single",)),
+    Step("tiebreak-sparse", "bench_tiebreak.py", ("--label", "after-sparse", "--sparse"),
+         ("--label", "after-sparse", "--sparse", "--ns", "12,50,100", "--steps", "40",
+          "--repeats", "1"), ("tiebreak-after-sparse",)),
+    Step("hchp-profile", "profile_hchp.py", (),
+         ("--sizes", "12x1000,100x300", "--steps", "20", "--repeats", "1"), ("profile_hchp",)),
     Step("traffic-compare", "traffic_compare.py", (),
          ("--seeds", "2", "--quality-seeds", "1", "--steps", "200",
           "--out", str(QUICK / "traffic-results.md")), ("traffic",)),
@@ -241,6 +259,19 @@ STEPS = [
           "--quality-seeds", "3"),
          ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "1",
           "--quality-seeds", "1", "--steps", "100", "--out", str(QUICK / "traffic-results.md")),
+         (), _osm_skip, _osm_args),
+    Step("traffic-compare-speeds", "traffic_compare.py", ("--motions", "trips", "--speeds"),
+         ("--motions", "trips", "--speeds", "--seeds", "2", "--quality-seeds", "1", "--steps",
+          "200", "--out", str(QUICK / "traffic-results.md")), ()),
+    Step("traffic-compare-sumo-speeds", "traffic_compare.py", ("--motions", "sumo", "--speeds"),
+         ("--motions", "sumo", "--speeds", "--seeds", "2", "--quality-seeds", "1", "--steps",
+          "100", "--out", str(QUICK / "traffic-results.md")), (), _SUMO),
+    Step("traffic-compare-osm-speeds", "traffic_compare.py",
+         ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "10",
+          "--quality-seeds", "3", "--speeds"),
+         ("--motions", "sumo", "--only-world", "helsinki-osm", "--seeds", "1",
+          "--quality-seeds", "1", "--steps", "100", "--speeds",
+          "--out", str(QUICK / "traffic-results.md")),
          (), _osm_skip, _osm_args),
 ]  # fmt: skip
 
