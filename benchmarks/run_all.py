@@ -36,6 +36,8 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   (``profile_greedy.py``), ``greedy-profile-large`` (the same on the large
   world N = 100, M = 1,000, V = 5,000), ``plan-greedy`` (``bench_plan.py`` for
   ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
+- ``greedy-fast-settings`` (``greedy_fast_settings.py``: what coarser
+  ``greedy-predictive`` settings buy in speed and cost in rho, 15 columns);
 - ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
   ``hch``/``hchp`` per plan against N and the tie-break's paths; the "before"
   side of docs/performance.md needs an export of the older revision, run by
@@ -235,6 +237,8 @@ STEPS = [
          "--repeats", "3", "--name", "plan_latency_greedy"),
          ("--controllers", "greedy-predictive", "--seeds", "1", "--repeats", "1", "--name",
           "plan_latency_greedy"), ("plan_latency_greedy",)),
+    Step("greedy-fast-settings", "greedy_fast_settings.py", ("--seeds", "20"), ("--seeds", "2"),
+         ("greedy_fast_settings",)),
     Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
          ("--label", "after", "--ns", "12,50,100", "--steps", "40", "--repeats", "1"),
          ("tiebreak-after",)),
