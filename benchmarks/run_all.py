@@ -34,7 +34,9 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   Dask worker and in-process); skipped without distributed, extra ``[dask]``;
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
-  (``profile_greedy.py``);
+  (``profile_greedy.py``), ``greedy-profile-large`` (the same on the large
+  world N = 100, M = 1,000, V = 5,000), ``plan-greedy`` (``bench_plan.py`` for
+  ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
 - ``greedy-fast-settings`` (``greedy_fast_settings.py``: what coarser
   ``greedy-predictive`` settings buy in speed and cost in rho, 15 columns);
 - ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
@@ -182,6 +184,8 @@ class Step:
         return [sys.executable, str(_common.BENCH / self.script), *args]
 
 
+#: ``greedy-predictive``'s large world (``bench_scaling.LARGE``), for ``profile_greedy.py``.
+_LARGE = ("--set", "n_observers=100", "--set", "n_targets=1000", "--set", "n_vertices=5000")
 _CLUSTER = ("--runs", "20000", "--steps", "100")
 _CLUSTER_QUICK = ("--runs", "400", "--steps", "20", "--rounds", "1")
 _SUMO = _needs("traffic", "libsumo", "sumolib")
@@ -231,6 +235,14 @@ STEPS = [
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
          ("--seeds", "1", "--repeats", "1"), ("greedy_profile",)),
+    Step("greedy-profile-large", "profile_greedy.py", (*_LARGE, "--set", "n_steps=9", "--seeds",
+         "1", "--repeats", "3", "--name", "greedy_profile_large"),
+         (*_LARGE, "--set", "n_steps=1", "--seeds", "1", "--repeats", "1", "--name",
+          "greedy_profile_large"), ("greedy_profile_large",)),
+    Step("plan-greedy", "bench_plan.py", ("--controllers", "greedy-predictive", "--seeds", "10",
+         "--repeats", "3", "--name", "plan_latency_greedy"),
+         ("--controllers", "greedy-predictive", "--seeds", "1", "--repeats", "1", "--name",
+          "plan_latency_greedy"), ("plan_latency_greedy",)),
     Step("greedy-fast-settings", "greedy_fast_settings.py", ("--seeds", "20"), ("--seeds", "2"),
          ("greedy_fast_settings",)),
     Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
