@@ -348,3 +348,21 @@ def quiet_enough(threshold: float | None = None) -> bool:
         return True
     limit = threshold if threshold is not None else (os.cpu_count() or 1)
     return la[0] < limit
+
+
+def add_set_option(parser) -> None:
+    """``--set KEY=VALUE`` (repeatable): changes to the base configuration; see :func:`settings`."""
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a change to the base configuration (repeatable)")  # fmt: skip
+
+
+def settings(items) -> dict:
+    """``KEY=VALUE`` strings as a dict; a VALUE that is JSON (a number, true) is decoded."""
+    out = {}
+    for item in items:
+        key, _, text = item.partition("=")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import re
 import subprocess
 import sys
@@ -89,17 +88,10 @@ def main(argv=None) -> dict:
     p.add_argument("--base", default=BASE, help="git revision to compare with")
     p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--seeds", type=int, default=10, help="seeds per round")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="a change to the base configuration (repeatable)")  # fmt: skip
+    _common.add_set_option(p)
     p.add_argument("--name", default="greedy_pair", help="name of the result file")
     args = p.parse_args(argv)
-    changes = {}
-    for item in args.set:
-        key, _, text = item.partition("=")
-        try:
-            changes[key] = json.loads(text)
-        except json.JSONDecodeError:
-            changes[key] = text
+    changes = _common.settings(args.set)
     started, load_before = time.time(), _common.load()
     with tempfile.TemporaryDirectory(prefix="greedy-base-") as tmp:
         sys.path.insert(0, tmp)

@@ -24,7 +24,6 @@ as text), ``--name`` the result file.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import _common
@@ -130,17 +129,10 @@ def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=3, help="runs of the base configuration")
     p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="a change to the base configuration (repeatable)")  # fmt: skip
+    _common.add_set_option(p)
     p.add_argument("--name", default="greedy_profile", help="name of the result file")
     args = p.parse_args(argv)
-    changes = {}
-    for item in args.set:
-        key, _, text = item.partition("=")
-        try:
-            changes[key] = json.loads(text)
-        except json.JSONDecodeError:
-            changes[key] = text
+    changes = _common.settings(args.set)
     started, load_before = time.time(), _common.load()
     scenario = Scenario(**changes)
     runs = _replay.record(scenario, "greedy-predictive", range(args.seeds))

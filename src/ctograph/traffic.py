@@ -238,29 +238,38 @@ def advance_trips_np(graph, state: TargetState, traffic: Traffic, speed: float, 
     if traffic.pace.shape[0] > 0:
         advance_trips_timed_np(graph, state, traffic, speed, key)
         return
-    indices, lengths, hop, goal = graph.indices, graph.lengths, traffic.hop, traffic.goal
-    n = hop.shape[0]
     remaining = np.full(state.n_targets, float(speed))
     passing = state.offset + remaining >= state.length
     while passing.any():
         j = np.flatnonzero(passing)
         remaining[j] -= state.length[j] - state.offset[j]
-        vertex = state.next[j]
-        draw = (goal[j] == NO_GOAL) | (goal[j] == vertex)
-        jd = j[draw]
-        if jd.size:
-            u = uniform_np(key, jd, state.decisions[jd])
-            state.decisions[jd] += 1
-            g = (u * (n - 1)).astype(np.int64)
-            g += g >= vertex[draw]
-            goal[jd] = g
-        slot = hop[goal[j], vertex].astype(np.int64)
-        state.prev[j] = vertex
-        state.next[j] = indices[slot]
-        state.length[j] = lengths[slot]
-        state.offset[j] = 0.0
+        _enter_next_roads(graph, state, traffic, key, j)
         passing[j] = remaining[j] >= state.length[j]
     state.offset[:] += remaining
+
+
+def _enter_next_roads(graph, state: TargetState, traffic: Traffic, key: int, j: np.ndarray):
+    """Targets ``j``, at the end of their edges, take the next road toward their goals.
+
+    A target at its goal (or without one) draws the next goal first, uniformly
+    among the other vertices. Returns the CSR slots of the roads entered.
+    """
+    hop, goal = traffic.hop, traffic.goal
+    vertex = state.next[j]
+    draw = (goal[j] == NO_GOAL) | (goal[j] == vertex)
+    jd = j[draw]
+    if jd.size:
+        u = uniform_np(key, jd, state.decisions[jd])
+        state.decisions[jd] += 1
+        g = (u * (hop.shape[0] - 1)).astype(np.int64)
+        g += g >= vertex[draw]
+        goal[jd] = g
+    slot = hop[goal[j], vertex].astype(np.int64)
+    state.prev[j] = vertex
+    state.next[j] = graph.indices[slot]
+    state.length[j] = graph.lengths[slot]
+    state.offset[j] = 0.0
+    return slot
 
 
 def slots_np(graph, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
@@ -273,9 +282,7 @@ def slots_np(graph, prev: np.ndarray, nxt: np.ndarray) -> np.ndarray:
 
 def advance_trips_timed_np(graph, state: TargetState, traffic: Traffic, speed: float, key: int):
     """NumPy twin of ``_kernels.traffic.advance_trips_nb`` on roads with speeds."""
-    indices, lengths, hop, goal = graph.indices, graph.lengths, traffic.hop, traffic.goal
     pace = traffic.pace
-    n = hop.shape[0]
     remaining = np.full(state.n_targets, float(speed))  # time left, as distance at RV
     r = pace[slots_np(graph, state.prev, state.next)]
     passing = state.offset + remaining * r >= state.length
@@ -283,20 +290,7 @@ def advance_trips_timed_np(graph, state: TargetState, traffic: Traffic, speed: f
         j = np.flatnonzero(passing)
         remaining[j] -= (state.length[j] - state.offset[j]) / r[j]
         remaining[j] = np.maximum(remaining[j], 0.0)
-        vertex = state.next[j]
-        draw = (goal[j] == NO_GOAL) | (goal[j] == vertex)
-        jd = j[draw]
-        if jd.size:
-            u = uniform_np(key, jd, state.decisions[jd])
-            state.decisions[jd] += 1
-            g = (u * (n - 1)).astype(np.int64)
-            g += g >= vertex[draw]
-            goal[jd] = g
-        slot = hop[goal[j], vertex].astype(np.int64)
-        state.prev[j] = vertex
-        state.next[j] = indices[slot]
-        state.length[j] = lengths[slot]
-        state.offset[j] = 0.0
+        slot = _enter_next_roads(graph, state, traffic, key, j)
         r[j] = pace[slot]
         passing[j] = remaining[j] * r[j] >= state.length[j]
     state.offset[:] += remaining * r
