@@ -316,26 +316,50 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     n_points = px.shape[0]
     cell, nx, ny = grid_shape_nb(width, height, sensor_range)
     n_cells = nx * ny
-    start = np.zeros(n_blocks * n_cells + 1, dtype=np.int64)
-    order = np.empty(n_points, dtype=np.int64)
     keys = np.empty(n_points, dtype=np.int64)
     for p in range(n_points):
         cx = min(max(np.int64(math.floor(px[p] / cell)), 0), nx - 1)
         cy = min(max(np.int64(math.floor(py[p] / cell)), 0), ny - 1)
         keys[p] = pb[p] * n_cells + cy * nx + cx
-        start[keys[p] + 1] += 1
-    for i in range(n_blocks * n_cells):
-        start[i + 1] += start[i]
-    fill = start[:-1].copy()
+    start, order = bucket_nb(keys, n_blocks * n_cells)
     sorted_x = np.empty(n_points)
     sorted_y = np.empty(n_points)
-    for p in range(n_points):
-        i = fill[keys[p]]
-        order[i] = p
-        sorted_x[i] = px[p]
-        sorted_y[i] = py[p]
-        fill[keys[p]] += 1
+    for i in range(n_points):
+        sorted_x[i] = px[order[i]]
+        sorted_y[i] = py[order[i]]
     return Grid(cell, nx, ny, start, order, sorted_x, sorted_y)
+
+
+@jit
+def bucket_nb(keys, n_buckets):
+    """Counting sort of items into buckets (grid cells).
+
+    Parameters
+    ----------
+    keys : ndarray of shape (n,), int64
+        Each item's bucket in [0, n_buckets), or -1 to leave it out.
+    n_buckets : int
+
+    Returns
+    -------
+    start : ndarray of shape (n_buckets + 1,), int64
+        Bucket b's items are ``order[start[b]:start[b + 1]]``.
+    order : ndarray of shape (items kept,), int64
+        Item indices, bucket by bucket, each bucket's in ascending index order.
+    """
+    start = np.zeros(n_buckets + 1, dtype=np.int64)
+    for i in range(keys.shape[0]):
+        if keys[i] >= 0:
+            start[keys[i] + 1] += 1
+    for b in range(n_buckets):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    order = np.empty(start[n_buckets], dtype=np.int64)
+    for i in range(keys.shape[0]):
+        if keys[i] >= 0:
+            order[fill[keys[i]]] = i
+            fill[keys[i]] += 1
+    return start, order
 
 
 #: Most cells a side of the grid that finds close pairs (:func:`close_pairs_nb`).
@@ -410,22 +434,13 @@ def close_pairs_nb(x, y, present, reach2):
     cell = max(span, max(x_hi - x_lo, y_hi - y_lo) / side)
     nx = np.int64(math.floor((x_hi - x_lo) / cell)) + 1
     ny = np.int64(math.floor((y_hi - y_lo) / cell)) + 1
-    start = np.zeros(nx * ny + 1, dtype=np.int64)
-    key = np.empty(n, dtype=np.int64)
+    key = np.full(n, -1, dtype=np.int64)
     for i in range(n):
         if present[i]:
             cx = min(np.int64(math.floor((x[i] - x_lo) / cell)), nx - 1)
             cy = min(np.int64(math.floor((y[i] - y_lo) / cell)), ny - 1)
             key[i] = cy * nx + cx
-            start[key[i] + 1] += 1
-    for c in range(nx * ny):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    order = np.empty(n_present, dtype=np.int64)
-    for i in range(n):  # in index order: each cell's items ascending
-        if present[i]:
-            order[fill[key[i]]] = i
-            fill[key[i]] += 1
+    start, order = bucket_nb(key, nx * ny)  # each cell's items ascending
     close = np.empty(n_present, dtype=np.int64)
     for a in range(n):
         if not present[a]:
@@ -736,20 +751,12 @@ def nearest_goals_nb(x, y, observers, max_moves):
         cell = 1.0
     nx = np.int64(math.floor((x.max() - x_lo) / cell)) + 1
     ny = np.int64(math.floor((y.max() - y_lo) / cell)) + 1
-    start = np.zeros(nx * ny + 1, dtype=np.int64)
     key = np.empty(n_goal, dtype=np.int64)
     for c in range(n_goal):
         gx = min(np.int64(math.floor((x[c] - x_lo) / cell)), nx - 1)
         gy = min(np.int64(math.floor((y[c] - y_lo) / cell)), ny - 1)
         key[c] = gy * nx + gx
-        start[key[c] + 1] += 1
-    for i in range(nx * ny):
-        start[i + 1] += start[i]
-    fill = start[:-1].copy()
-    order = np.empty(n_goal, dtype=np.int64)
-    for c in range(n_goal):  # in index order: each cell's goals ascending
-        order[fill[key[c]]] = c
-        fill[key[c]] += 1
+    start, order = bucket_nb(key, nx * ny)  # each cell's goals ascending
     found = np.empty(n_goal, dtype=np.int64)
     for k in range(n_obs):
         ox = observers[k, 0]
