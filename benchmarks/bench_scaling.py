@@ -20,13 +20,15 @@ points of each curve (``benchmarks/plots.py`` draws them).
 Usage::
 
     python benchmarks/bench_scaling.py [--axes N,M,V,h] [--quick]
-    python benchmarks/bench_scaling.py --planners [--axes N,M,V,L] [--budget 0.05] [--repeats 1]
+    python benchmarks/bench_scaling.py --planners [--axes N,M,V,D,L] [--budget 0.05] [--repeats 1]
 
 ``--planners``: ``kmeans``, ``hchp`` and ``greedy-predictive`` (with ``hold``
-for the net plan cost) for N = 12..500, M = 24..10,000, V = 40..20,000, then
-(axis ``L``) ``greedy-predictive`` on one world of N = 100, M = 1,000,
-V = 5,000: the CPU time of its first plan and of the 4 after it (:func:`large_point`); written
-to ``benchmarks/results/scaling_planners.json`` (axes not run are kept).
+for the net plan cost) for N = 12..500, M = 24..10,000, V = 40..20,000; (axis
+``D``) the base world grown k = 1..32 times at its density
+(:func:`density_axis`); then (axis ``L``) ``greedy-predictive`` on one world of
+N = 100, M = 1,000, V = 5,000: the CPU time of its first plan and of the 4
+after it (:func:`large_point`); written to
+``benchmarks/results/scaling_planners.json`` (axes not run are kept).
 
 Axes not run are kept from the previous ``benchmarks/results/scaling.json``.
 """
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 
 import _common
@@ -62,6 +65,10 @@ PLANNER_AXES = {
     "M": [24, 100, 300, 1000, 3000, 10_000],
     "V": [40, 100, 300, 1000, 3000, 10_000, 20_000],
 }
+#: ``--planners``, axis ``D``: the base world grown k times at the base's density (N, M, V
+#: times k, the field's area times k), so that the sensor disks stay small against the
+#: field: the regime where no planner should cost more than O(N M) per plan.
+DENSITY_SCALES = [1, 2, 4, 8, 16, 32]
 #: ``--planners``: one large world, where ``greedy-predictive``'s plans are timed call by call.
 LARGE = {"n_observers": 100, "n_targets": 1000, "n_vertices": 5000}
 #: Plans after the first timed on the :data:`LARGE` world (their mean).
@@ -213,6 +220,36 @@ def axis(key: str, values, names, budget, repeats) -> dict:
     return out
 
 
+def density_axis(scales, names, budget, repeats) -> dict:
+    """Per plan and per step against k, the base world grown k times at its density.
+
+    Fits are given against k and against N * M (= 288 k^2): an exponent in N * M of
+    at most 1 is "no worse than O(N M) per plan".
+    """
+    base = Scenario()
+    points = []
+    for k in scales:
+        side = 150.0 * math.sqrt(k)
+        s = base.replace(n_observers=12 * k, n_targets=24 * k, n_vertices=40 * k,
+                         width=side, height=side)  # fmt: skip
+        p = point(s, names, budget, repeats)
+        p.update(value=k, n_observers=s.n_observers, n_targets=s.n_targets, width=side)
+        points.append(p)
+        line = "  ".join(f"{n} {d.get('net_plan_us', d['cpu_per_step_us']):.1f}us"
+                         for n, d in p["controllers"].items())  # fmt: skip
+        print(f"k={k:<3d} N={s.n_observers} M={s.n_targets} V={s.n_vertices} {line}", flush=True)
+    fits = {}
+    ks = [p["value"] for p in points]
+    nm = [p["n_observers"] * p["n_targets"] for p in points]
+    for n in names:
+        if n == "hold":
+            continue
+        net = [p["controllers"][n].get("net_plan_us", np.nan) for p in points]
+        fits[n] = {"net_plan_vs_k": _common.fit_power(ks, net, tail=4),
+                   "net_plan_vs_nm": _common.fit_power(nm, net, tail=4)}  # fmt: skip
+    return {"field": "scale k (N, M, V x k; area x k)", "points": points, "fits": fits}
+
+
 def horizon_axis(values, seeds, repeats) -> dict:
     hz = _replay.tsc_hz()
     points = []
@@ -293,6 +330,10 @@ def planners(args, started: float, load_before) -> dict:
     for key in [k for k in keys if k in PLANNER_AXES]:
         values = PLANNER_AXES[key]
         data["axes"][key] = axis(key, values, PLANNERS, args.budget, args.repeats)
+        _common.write("scaling_planners", data, started, load_before)
+    if "D" in keys:
+        data["axes"]["D"] = density_axis(DENSITY_SCALES, PLANNERS, args.budget, args.repeats)
+        data["provenance"]["D"] = here
         _common.write("scaling_planners", data, started, load_before)
     if "L" in keys:
         data["large"] = large_point()
