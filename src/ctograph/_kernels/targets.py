@@ -6,7 +6,7 @@
 
 import numpy as np
 
-from ctograph._kernels import jit
+from ctograph._kernels import inline, jit
 from ctograph._kernels.random import uniform_nb
 
 
@@ -73,11 +73,19 @@ def cross_nb(graph, targets, speed, u_turns, key, j):
         u = uniform_nb(key, j, decisions[j])
         decisions[j] += 1
         slot = choose_next_nb(graph.indptr, graph.indices, prev[j], nxt[j], u_turns, u)
-        prev[j] = nxt[j]
-        nxt[j] = graph.indices[slot]
-        length[j] = graph.lengths[slot]
-        offset[j] = 0.0
+        enter_nb(graph, targets, j, slot)
     offset[j] += remaining
+
+
+@inline
+def enter_nb(graph, targets, j, slot):
+    """Target ``j``, at the end of its edge, enters the edge of CSR ``slot`` (leaving that
+    edge's end vertex ``next[j]``) at offset 0."""
+    prev, nxt, offset, length, _ = targets
+    prev[j] = nxt[j]
+    nxt[j] = graph.indices[slot]
+    length[j] = graph.lengths[slot]
+    offset[j] = 0.0
 
 
 @jit

@@ -32,6 +32,7 @@ from ctograph._kernels import jit
 from ctograph._kernels.coverage import seen_nb
 from ctograph._kernels.random import uniform_nb
 from ctograph._kernels.state import NO_GOAL, RANDOM_WALK, Traffic
+from ctograph._kernels.targets import enter_nb
 
 #: ``Traffic.seen_step`` of a target not seen yet.
 NEVER = -2
@@ -101,15 +102,12 @@ def next_slot_nb(hop, goal, decisions, key, j, vertex):
 @jit
 def cross_trip_nb(graph, targets, traffic, speed, key, j):
     """Move target ``j`` ``speed`` along its route across one or more vertices, in place."""
-    prev, nxt, offset, length, decisions = targets
+    _, nxt, offset, length, decisions = targets
     remaining = speed
     while offset[j] + remaining >= length[j]:
         remaining -= length[j] - offset[j]
         slot = next_slot_nb(traffic.hop, traffic.goal, decisions, key, j, nxt[j])
-        prev[j] = nxt[j]
-        nxt[j] = graph.indices[slot]
-        length[j] = graph.lengths[slot]
-        offset[j] = 0.0
+        enter_nb(graph, targets, j, slot)
     offset[j] += remaining
 
 
@@ -117,7 +115,7 @@ def cross_trip_nb(graph, targets, traffic, speed, key, j):
 def cross_trip_timed_nb(graph, targets, traffic, speed, key, j, slot):
     """:func:`cross_trip_nb` on roads with speeds: target ``j``, on CSR ``slot``, drives one
     step's time along its route, at ``pace[e] * speed`` on each edge e (module docstring)."""
-    prev, nxt, offset, length, decisions = targets
+    _, nxt, offset, length, decisions = targets
     pace = traffic.pace
     remaining = speed  # the step's time left, as distance at RV
     r = pace[slot]
@@ -126,10 +124,7 @@ def cross_trip_timed_nb(graph, targets, traffic, speed, key, j, slot):
         if remaining < 0.0:  # rounding: the vertex was reached with no time to spare
             remaining = 0.0
         slot = next_slot_nb(traffic.hop, traffic.goal, decisions, key, j, nxt[j])
-        prev[j] = nxt[j]
-        nxt[j] = graph.indices[slot]
-        length[j] = graph.lengths[slot]
-        offset[j] = 0.0
+        enter_nb(graph, targets, j, slot)
         r = pace[slot]
     offset[j] += remaining * r
 
