@@ -38,7 +38,7 @@ from ctograph.constraints import ConfigError
 from ctograph.graph import RoadGraph
 from ctograph.targets import positions
 
-__all__ = ["LaneMap", "SumoFleet", "import_libsumo", "osm_net", "write_net"]
+__all__ = ["LaneMap", "SumoFleet", "import_libsumo", "osm_net", "sumo_version", "write_net"]
 
 #: Distance (metres) within which a SUMO junction is the graph vertex at its place.
 MATCH_TOLERANCE = 1e-6
@@ -48,6 +48,10 @@ MAX_DRAWS = 1000
 VEHICLE_TYPE = "DEFAULT_VEHTYPE"
 
 
+#: The one line when libsumo is not installed.
+NEEDS_LIBSUMO = "target_motion='sumo' needs libsumo (pip install 'ctograph[traffic]')"
+
+
 def import_libsumo():
     """The libsumo module, or ConfigError naming the extra that provides it."""
     try:
@@ -55,10 +59,18 @@ def import_libsumo():
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             import libsumo
     except ImportError:
-        raise ConfigError(
-            "target_motion='sumo' needs libsumo (pip install 'ctograph[traffic]')"
-        ) from None
+        raise ConfigError(NEEDS_LIBSUMO) from None
     return libsumo
+
+
+def sumo_version() -> str:
+    """The installed libsumo's version (part of a ``sumo`` run's key), without importing it."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("libsumo")
+    except PackageNotFoundError:
+        raise ConfigError(NEEDS_LIBSUMO) from None
 
 
 def _polyline_length(points: np.ndarray) -> float:

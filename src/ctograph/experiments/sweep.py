@@ -125,18 +125,6 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     return _keyer(scenario, controller)(seed)
 
 
-def sumo_version() -> str:
-    """The installed libsumo's version, part of the run key of a ``sumo`` run."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("libsumo")
-    except PackageNotFoundError:
-        raise ConfigError(
-            "target_motion='sumo' needs libsumo (pip install 'ctograph[traffic]')"
-        ) from None
-
-
 def _keyer(scenario: Scenario, controller: ControllerSpec):
     """``seed -> run_key(scenario, controller, seed)``, hashing the common prefix once."""
     params = dict(controller.params)
@@ -144,6 +132,8 @@ def _keyer(scenario: Scenario, controller: ControllerSpec):
         del params["predictor"]
     d = {**scenario.identity(), "algorithm": controller.name, "params": params}
     if scenario.target_motion == "sumo":  # SUMO's own models change between its versions
+        from ctograph.sumo import sumo_version
+
         d["sumo"] = sumo_version()
     prefix = hashlib.sha256(
         (json.dumps(d, sort_keys=True, separators=(",", ":")) + "#seed=").encode("utf-8")
