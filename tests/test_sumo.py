@@ -408,3 +408,26 @@ def test_a_sumo_run_key_without_libsumo_names_the_extra(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "version", missing)
     with pytest.raises(ConfigError, match=r"ctograph\[traffic\]"):
         run_key(_sumo_scenario(), ControllerSpec("kmeans"), 0)
+
+
+def test_osm_net_refuses_what_is_not_a_file_in_one_line(tmp_path):
+    from ctograph.sumo import osm_net
+
+    for bad in (tmp_path / "missing.osm", tmp_path):
+        with pytest.raises(ConfigError, match=r"^osm_net: .* is not a file$"):
+            osm_net(bad, tmp_path / "out.net.xml")
+    assert not (tmp_path / "out.net.xml").exists()
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("sumo") is None,
+    reason="needs netconvert: pip install 'ctograph[traffic]'",
+)
+def test_osm_net_of_a_broken_map_is_one_line_naming_netconvert(tmp_path):
+    from ctograph.sumo import osm_net
+
+    broken = tmp_path / "broken.osm"
+    broken.write_text("<osm><way id='1'><nd ref=")
+    with pytest.raises(ConfigError, match=r"^netconvert could not write ") as err:
+        osm_net(broken, tmp_path / "out.net.xml")
+    assert "\n" not in str(err.value)
