@@ -10,6 +10,7 @@ from scipy.cluster.vq import kmeans2
 
 from ctograph import Scenario
 from ctograph._kernels.kmeans import lloyd_nb
+from ctograph._kernels.nearest import ONE_BRUTE
 from ctograph.constraints import ConfigError
 from ctograph.controllers import ControllerSpec, StateView, make
 from ctograph.controllers.kmeans import lloyd_np
@@ -21,7 +22,8 @@ def _lloyd_nb(points, centres, max_iter):
     labels = np.full(points.shape[0], -1, dtype=np.int64)
     sums = np.empty_like(centres)
     counts = np.full(centres.shape[0], -1, dtype=np.int64)
-    updates = lloyd_nb(points, centres, max_iter, labels, sums, counts)
+    nearest = np.empty(points.shape[0], dtype=np.int64)
+    updates = lloyd_nb(points, centres, max_iter, labels, sums, counts, nearest)
     return centres, labels, counts, updates
 
 
@@ -102,6 +104,30 @@ def test_lloyd_matches_a_plain_python_reference_and_its_numpy_twin():
             assert np.array_equal(c_nb, c_np) and np.array_equal(l_nb, l_np)
             assert np.array_equal(k_nb, k_np) and u_nb == u_np
             assert np.array_equal(l_nb, l_ref) and np.allclose(c_nb, c_ref, atol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    n=st.integers(ONE_BRUTE + 1, 700),
+    m=st.integers(1, 1500),
+    grain=st.sampled_from([0.0, 1.0, 15.0]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_lloyd_on_the_centre_grid_matches_its_numpy_twin(n, m, grain, seed):
+    """Beyond ``ONE_BRUTE`` centres the assignment is a ring search on a grid: the same
+    labels, centres and updates as the twin's full comparison, ties and duplicates included."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(0, 150, (m, 2))
+    init = rng.uniform(-10, 160, (n, 2))
+    if grain > 0:  # equal distances, coincident centres and points
+        points = np.round(points / grain) * grain
+        init = np.round(init / grain) * grain
+    init[1::9] = init[0]
+    for max_iter in (1, 3, 100):
+        c_nb, l_nb, k_nb, u_nb = _lloyd_nb(points, init, max_iter)
+        c_np, l_np, k_np, u_np = lloyd_np(points, init, max_iter)
+        assert np.array_equal(c_nb, c_np) and np.array_equal(l_nb, l_np)
+        assert np.array_equal(k_nb, k_np) and u_nb == u_np
 
 
 def test_assignment_ties_go_to_the_lowest_centre():

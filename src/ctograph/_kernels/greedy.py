@@ -79,6 +79,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import inline, jit
+from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, nearest_goals_nb
 from ctograph._kernels.prediction import (
     default_limits,
     effective_kind,
@@ -330,40 +331,6 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     return Grid(cell, nx, ny, start, order, sorted_x, sorted_y)
 
 
-@jit
-def bucket_nb(keys, n_buckets):
-    """Counting sort of items into buckets (grid cells).
-
-    Parameters
-    ----------
-    keys : ndarray of shape (n,), int64
-        Each item's bucket in [0, n_buckets), or -1 to leave it out.
-    n_buckets : int
-
-    Returns
-    -------
-    start : ndarray of shape (n_buckets + 1,), int64
-        Bucket b's items are ``order[start[b]:start[b + 1]]``.
-    order : ndarray of shape (items kept,), int64
-        Item indices, bucket by bucket, each bucket's in ascending index order.
-    """
-    start = np.zeros(n_buckets + 1, dtype=np.int64)
-    for i in range(keys.shape[0]):
-        if keys[i] >= 0:
-            start[keys[i] + 1] += 1
-    for b in range(n_buckets):
-        start[b + 1] += start[b]
-    fill = start[:-1].copy()
-    order = np.empty(start[n_buckets], dtype=np.int64)
-    for i in range(keys.shape[0]):
-        if keys[i] >= 0:
-            order[fill[keys[i]]] = i
-            fill[keys[i]] += 1
-    return start, order
-
-
-#: Most cells a side of the grid that finds close pairs (:func:`close_pairs_nb`).
-PAIR_CELLS = 256
 #: Up to this many items, :func:`close_pairs_nb` compares every pair instead.
 PAIR_BRUTE = 64
 
@@ -375,7 +342,7 @@ def close_pairs_nb(x, y, present, reach2):
     Item b is close to a when ``(x[b] - x[a])**2 + (y[b] - y[a])**2 <= reach2``.
     Up to ``PAIR_BRUTE`` items every pair is compared; beyond, the items are
     bucketed on a uniform grid of cells at least the reach wide
-    (at most ``PAIR_CELLS`` a side, and about 4 items per cell at most), so
+    (at most ``MAX_CELLS`` a side, and about 4 items per cell at most), so
     each item is compared with those of its neighbouring cells only: O(n + pairs)
     for items spread over the field, and memory O(n + pairs), never O(n^2).
 
@@ -430,7 +397,7 @@ def close_pairs_nb(x, y, present, reach2):
                     second[n_pairs] = b
                     n_pairs += 1
         return first[:n_pairs], second[:n_pairs]
-    side = min(PAIR_CELLS, 1 + np.int64(math.sqrt(n_present / 4.0)))
+    side = min(MAX_CELLS, 1 + np.int64(math.sqrt(n_present / 4.0)))
     cell = max(span, max(x_hi - x_lo, y_hi - y_lo) / side)
     nx = np.int64(math.floor((x_hi - x_lo) / cell)) + 1
     ny = np.int64(math.floor((y_hi - y_lo) / cell)) + 1
@@ -665,150 +632,6 @@ def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     for w in range(n_windows):
         gx[w] = x
         gy[w] = y
-
-
-#: Up to this many goals, :func:`nearest_goals_nb` ranks every goal for every observer.
-NEAREST_BRUTE = 256
-#: Relative margin by which the ring search of :func:`nearest_goals_nb` must clear the cut
-#: (far above the rounding error of a squared distance).
-RING_MARGIN = 1e-9
-
-
-@jit
-def _select_nearest_nb(dist2, index, n, max_moves, out):
-    """The ``max_moves`` of the n items ``index[:n]`` (ascending) of least ``dist2[:n]``:
-    all below the ``max_moves``-th smallest, and at it the first ones; written ascending
-    into ``out[:max_moves]``. Returns that smallest squared distance (the cut)."""
-    cut = np.partition(dist2[:n], max_moves - 1)[max_moves - 1]
-    at_cut = max_moves
-    for i in range(n):
-        if dist2[i] < cut:
-            at_cut -= 1
-    m = 0
-    for i in range(n):
-        if dist2[i] < cut:
-            out[m] = index[i]
-            m += 1
-        elif dist2[i] == cut and at_cut > 0:
-            out[m] = index[i]
-            m += 1
-            at_cut -= 1
-    return cut
-
-
-@jit
-def nearest_goals_nb(x, y, observers, max_moves):
-    """Each observer's ``max_moves`` nearest goals (ties to the lower index), exactly.
-
-    The ranking is by the squared distance from the observer to the goal's
-    first destination (x[c], y[c]); where several share the ``max_moves``-th
-    smallest distance, the lower indices are taken. Up to
-    ``NEAREST_BRUTE`` goals every goal is ranked; beyond, the goals are
-    bucketed on a grid (about 4 a cell, at most ``PAIR_CELLS`` a side) and
-    the cells are searched in square rings around the observer's cell until
-    the cut is nearer than any cell not yet searched: O(N (max_moves + ring
-    cells)) for goals spread over the field instead of O(N n_goal).
-
-    Parameters
-    ----------
-    x, y : ndarray of shape (G,), float64
-        Goals' first destinations, field units, G > max_moves >= 1.
-    observers : ndarray of shape (N, 2), float64
-        Observer positions, field units.
-    max_moves : int
-        Goals kept per observer.
-
-    Returns
-    -------
-    ndarray of shape (N, max_moves), int64
-        Each observer's goals, ascending.
-    """
-    n_goal = x.shape[0]
-    n_obs = observers.shape[0]
-    out = np.empty((n_obs, max_moves), dtype=np.int64)
-    dist2 = np.empty(n_goal)
-    index = np.empty(n_goal, dtype=np.int64)
-    finite = True
-    for c in range(n_goal):
-        if not (math.isfinite(x[c]) and math.isfinite(y[c])):
-            finite = False
-    if n_goal <= NEAREST_BRUTE or not finite:
-        for c in range(n_goal):
-            index[c] = c
-        for k in range(n_obs):
-            for c in range(n_goal):
-                dx = x[c] - observers[k, 0]
-                dy = y[c] - observers[k, 1]
-                dist2[c] = dx * dx + dy * dy
-            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
-        return out
-    x_lo = x.min()
-    y_lo = y.min()
-    extent = max(x.max() - x_lo, y.max() - y_lo)
-    side = min(PAIR_CELLS, 1 + np.int64(math.sqrt(n_goal / 4.0)))
-    cell = extent / side
-    if not cell > 0.0:
-        cell = 1.0
-    nx = np.int64(math.floor((x.max() - x_lo) / cell)) + 1
-    ny = np.int64(math.floor((y.max() - y_lo) / cell)) + 1
-    key = np.empty(n_goal, dtype=np.int64)
-    for c in range(n_goal):
-        gx = min(np.int64(math.floor((x[c] - x_lo) / cell)), nx - 1)
-        gy = min(np.int64(math.floor((y[c] - y_lo) / cell)), ny - 1)
-        key[c] = gy * nx + gx
-    start, order = bucket_nb(key, nx * ny)  # each cell's goals ascending
-    found = np.empty(n_goal, dtype=np.int64)
-    for k in range(n_obs):
-        ox = observers[k, 0]
-        oy = observers[k, 1]
-        if not (math.isfinite(ox) and math.isfinite(oy)):
-            for c in range(n_goal):
-                index[c] = c
-                dx = x[c] - ox
-                dy = y[c] - oy
-                dist2[c] = dx * dx + dy * dy
-            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
-            continue
-        # the observer's cell, clamped to the grid: a goal in a cell r + 1 rings away is
-        # more than r cells away from it along x or y
-        cx0 = min(max(np.int64(math.floor((ox - x_lo) / cell)), 0), nx - 1)
-        cy0 = min(max(np.int64(math.floor((oy - y_lo) / cell)), 0), ny - 1)
-        n_found = 0
-        r = 0
-        while True:
-            for yy in range(max(cy0 - r, 0), min(cy0 + r, ny - 1) + 1):
-                if yy == cy0 - r or yy == cy0 + r:  # the ring's bottom or top row: all new
-                    lo = yy * nx + max(cx0 - r, 0)
-                    hi = yy * nx + min(cx0 + r, nx - 1) + 1
-                    for i in range(start[lo], start[hi]):
-                        found[n_found] = order[i]
-                        n_found += 1
-                    continue
-                for xx in (cx0 - r, cx0 + r):  # a row inside: its left and right cells
-                    if 0 <= xx < nx:
-                        for i in range(start[yy * nx + xx], start[yy * nx + xx + 1]):
-                            found[n_found] = order[i]
-                            n_found += 1
-            everything = cx0 - r <= 0 and cy0 - r <= 0 and cx0 + r >= nx - 1 and cy0 + r >= ny - 1
-            if n_found >= max_moves:
-                reach = r * cell
-                for i in range(n_found):
-                    dx = x[found[i]] - ox
-                    dy = y[found[i]] - oy
-                    dist2[i] = dx * dx + dy * dy
-                cut = np.partition(dist2[:n_found], max_moves - 1)[max_moves - 1]
-                if everything or cut < reach * reach * (1.0 - RING_MARGIN):
-                    break
-            elif everything:
-                break
-            r += 1
-        found[:n_found].sort()
-        for i in range(n_found):
-            dx = x[found[i]] - ox
-            dy = y[found[i]] - oy
-            dist2[i] = dx * dx + dy * dy
-        _select_nearest_nb(dist2, found, n_found, max_moves, out[k])
-    return out
 
 
 @jit

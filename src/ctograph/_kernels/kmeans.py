@@ -6,9 +6,8 @@ Twin of :func:`ctograph.controllers.kmeans.plan_kmeans_np`; parameters in
 
 from typing import NamedTuple
 
-import numpy as np
-
 from ctograph._kernels import inline, jit
+from ctograph._kernels.nearest import nearest_one_nb
 
 
 class KMeansParams(NamedTuple):
@@ -20,15 +19,16 @@ class KMeansParams(NamedTuple):
 
 def workspace(n_observers, n_targets):
     """Scratch sizes ``(n_float, n_int)`` of :func:`plan_kmeans_nb`."""
-    return 4 * n_observers, n_targets + n_observers
+    return 4 * n_observers, 2 * n_targets + n_observers
 
 
 @jit
-def lloyd_nb(points, centres, max_iter, labels, sums, counts):
+def lloyd_nb(points, centres, max_iter, labels, sums, counts, nearest):
     """Lloyd's k-means from the given centres, in place.
 
     One iteration assigns every point to its nearest centre (squared
-    distance; ties to the lowest centre index) and, unless the assignment is
+    distance; ties to the lowest centre index: ``_kernels.nearest.nearest_one_nb``,
+    on a grid of the centres beyond a few hundred) and, unless the assignment is
     the same as the previous one, moves every centre to the mean of its
     points (a centre with no points stays where it is). At most ``max_iter``
     iterations; ``max_iter = 1`` is a single assignment pass and update.
@@ -47,6 +47,8 @@ def lloyd_nb(points, centres, max_iter, labels, sums, counts):
         Scratch.
     counts : ndarray of shape (K,), int64
         Number of points of each cluster in the final assignment; written.
+    nearest : ndarray of shape (M,), int64
+        Scratch.
 
     Returns
     -------
@@ -59,18 +61,9 @@ def lloyd_nb(points, centres, max_iter, labels, sums, counts):
     updates = 0
     for it in range(max_iter):
         changed = it == 0
+        nearest_one_nb(centres, points, nearest)
         for j in range(n_points):
-            px = points[j, 0]
-            py = points[j, 1]
-            best = 0
-            best_d = np.inf
-            for k in range(n_centres):
-                dx = px - centres[k, 0]
-                dy = py - centres[k, 1]
-                d = dx * dx + dy * dy
-                if d < best_d:
-                    best_d = d
-                    best = k
+            best = nearest[j]
             if labels[j] != best:
                 changed = True
             labels[j] = best
@@ -117,10 +110,11 @@ def plan_kmeans_nb(params, work, call, key, state, graph, rules, out):
     sums = work_f[2 * n : 4 * n].reshape((n, 2))
     labels = work_i[0:m]
     counts = work_i[m : m + n]
+    nearest = work_i[m + n : 2 * m + n]
     for k in range(n):
         centres[k, 0] = observers[k, 0]
         centres[k, 1] = observers[k, 1]
-    lloyd_nb(targets, centres, params.max_iter, labels, sums, counts)
+    lloyd_nb(targets, centres, params.max_iter, labels, sums, counts, nearest)
     for k in range(n):
         if counts[k] > 0:
             out[k, 0] = (1.0 - alpha) * destinations[k, 0] + alpha * centres[k, 0]
