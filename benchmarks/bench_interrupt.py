@@ -38,12 +38,18 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def trial(busy_seconds: float) -> dict:
     """One run interrupted after ``busy_seconds`` of its CPU time; its exit timed."""
     with tempfile.TemporaryDirectory() as folder:
+        # a shell's background job ignores SIGINT, and its children inherit that: the run
+        # gets Ctrl-C's default disposition back, as in a terminal
         p = subprocess.Popen([sys.executable, *COMMAND], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, cwd=folder,
-                             env=_common.subprocess_env())  # fmt: skip
+                             env=_common.subprocess_env(), preexec_fn=_default_sigint)  # fmt: skip
         deadline = time.monotonic() + 300
         while p.poll() is None and time.monotonic() < deadline:
             if _cpu_seconds(p.pid) >= busy_seconds:

@@ -274,37 +274,7 @@ def test_close_pairs_of_many_items_agree_with_brute_force_on_a_subset():
     assert a.shape[0] < 10 * m
 
 
-# ------------------------------------------------- nearest goals and seeking, exactly
-def _nearest_brute(x, y, observers, max_moves):
-    """The ``max_moves`` least squared distances, lower index first among equals, ascending."""
-    rows = []
-    for ox, oy in observers:
-        d2 = (x - ox) * (x - ox) + (y - oy) * (y - oy)  # the kernel's expression, elementwise
-        rows.append(np.sort(np.lexsort((np.arange(x.shape[0]), d2))[:max_moves]))
-    return np.array(rows, np.int64).reshape(len(observers), max_moves)
-
-
-@settings(max_examples=80, deadline=None)
-@given(
-    st.integers(2, 1500),
-    st.integers(1, 40),
-    st.sampled_from([0.0, 1.0, 150.0, 1e4]),
-    st.integers(0, 2**32 - 1),
-)
-def test_nearest_goals_are_the_nearest_lower_index_first(n, max_moves, extent, seed):
-    """The ring search on a grid (beyond ``NEAREST_BRUTE`` goals) selects exactly what
-    ranking every goal does, ties and duplicates included, observers inside or outside."""
-    max_moves = min(max_moves, n - 1)
-    rng = np.random.default_rng(seed)
-    x = rng.uniform(0, extent, n).round(1)  # rounded: equal distances occur
-    y = rng.uniform(0, extent, n).round(1)
-    x[1::7], y[1::7] = x[0], y[0]
-    observers = rng.uniform(-0.2 * extent, 1.2 * extent, (7, 2)).round(1)
-    observers[0] = x[0], y[0]
-    got = kernels.nearest_goals_nb(x, y, observers, max_moves)
-    assert np.array_equal(got, _nearest_brute(x, y, observers, max_moves))
-
-
+# ------------------------------------------------------------------ seeking, exactly
 @settings(max_examples=60, deadline=None)
 @given(
     st.integers(0, 400),

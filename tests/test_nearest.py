@@ -1,18 +1,20 @@
-"""Exact nearest items on a grid (``_kernels.nearest``): the ring search picks what comparing
+"""Exact nearest items on a grid (``_kernels.nearest``): the ring searches pick what comparing
 every item picks, ties and duplicates included."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ctograph._kernels.nearest import ONE_BRUTE, nearest_one_nb
+from ctograph._kernels.nearest import ONE_BRUTE, nearest_goals_nb, nearest_one_nb
 
 
-def _nearest_brute(items, points):
-    """The definition: least squared distance, the first of equals."""
-    dx = points[:, None, 0] - items[None, :, 0]
-    dy = points[:, None, 1] - items[None, :, 1]
-    return np.argmin(dx * dx + dy * dy, axis=1).astype(np.int64)
+def _nearest_goals_brute(x, y, observers, max_moves):
+    """The ``max_moves`` least squared distances, lower index first among equals, ascending."""
+    rows = []
+    for ox, oy in observers:
+        d2 = (x - ox) * (x - ox) + (y - oy) * (y - oy)  # the kernel's expression, elementwise
+        rows.append(np.sort(np.lexsort((np.arange(x.shape[0]), d2))[:max_moves]))
+    return np.array(rows, np.int64).reshape(len(observers), max_moves)
 
 
 @settings(max_examples=80, deadline=None)
@@ -30,7 +32,7 @@ def test_nearest_one_is_the_nearest_lower_index_first(n, m, extent, seed):
     points[0] = items[0]
     out = np.full(m, -1, dtype=np.int64)
     nearest_one_nb(items, points, out)
-    assert np.array_equal(out, _nearest_brute(items, points))
+    assert np.array_equal(out, _nearest_goals_brute(items[:, 0], items[:, 1], points, 1)[:, 0])
 
 
 def test_items_in_a_line_and_far_points_take_the_grid_path_exactly():
@@ -40,5 +42,26 @@ def test_items_in_a_line_and_far_points_take_the_grid_path_exactly():
     points = np.array([[-1e6, 3.0], [0.5, 0.0], [n + 1e5, -7.0], [17.5, 1e3], [40.0, 0.0]])
     out = np.full(points.shape[0], -1, dtype=np.int64)
     nearest_one_nb(items, points, out)
-    assert np.array_equal(out, _nearest_brute(items, points))
+    assert np.array_equal(out, _nearest_goals_brute(items[:, 0], items[:, 1], points, 1)[:, 0])
     assert out.tolist()[:2] == [0, 0]  # 0.5 is as near 0 as 1: the lower index
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(2, 1500),
+    st.integers(1, 40),
+    st.sampled_from([0.0, 1.0, 150.0, 1e4]),
+    st.integers(0, 2**32 - 1),
+)
+def test_nearest_goals_are_the_nearest_lower_index_first(n, max_moves, extent, seed):
+    """The ring search on a grid (beyond ``NEAREST_BRUTE`` goals) picks exactly what
+    ranking every goal does, ties and duplicates included, observers inside or outside."""
+    max_moves = min(max_moves, n - 1)
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0, extent, n).round(1)  # rounded: equal distances occur
+    y = rng.uniform(0, extent, n).round(1)
+    x[1::7], y[1::7] = x[0], y[0]
+    observers = rng.uniform(-0.2 * extent, 1.2 * extent, (7, 2)).round(1)
+    observers[0] = x[0], y[0]
+    got = nearest_goals_nb(x, y, observers, max_moves)
+    assert np.array_equal(got, _nearest_goals_brute(x, y, observers, max_moves))

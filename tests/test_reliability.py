@@ -23,6 +23,12 @@ INPUTS = hostile.run_inputs()
 
 
 @pytest.fixture
+def _default_sigint() -> None:
+    """As a terminal's Ctrl-C: the child gets SIGINT's default disposition even when this
+    process was started with SIGINT ignored (a shell's background job)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def folder(tmp_path):
     hostile._files(tmp_path)
     yield tmp_path
@@ -58,7 +64,7 @@ def test_ctrl_c_stops_a_long_compiled_run_instead_of_finishing_it(tmp_path):
            "--steps", "100000"]  # fmt: skip
     env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin"}
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                         cwd=tmp_path)  # fmt: skip
+                         cwd=tmp_path, preexec_fn=_default_sigint)  # fmt: skip
     # wait until the run itself has started (compilation may take a while on a cold cache)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and p.poll() is None:
@@ -80,7 +86,7 @@ def test_ctrl_c_while_compiling_exits_130_without_a_traceback(tmp_path):
     cmd = [sys.executable, "-m", "ctograph", "run", "-a", "hold", "--steps", "10"]
     env = {"PYTHONPATH": str(SRC), "PATH": "/usr/bin:/bin", "NUMBA_CACHE_DIR": str(cache)}
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                         cwd=work)  # fmt: skip
+                         cwd=work, preexec_fn=_default_sigint)  # fmt: skip
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and p.poll() is None and _cpu_seconds(p.pid) < 3.0:
         time.sleep(0.05)  # imports take about a second of CPU; compiling takes several more
