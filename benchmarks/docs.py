@@ -250,6 +250,154 @@ def scaling() -> str:
     return "\n\n".join(out) + "\n\n" + _prov(d)
 
 
+def _si_us(us: float) -> str:
+    """Microseconds as us, ms or s, three significant digits."""
+    if us >= 1e6:
+        return f"{us / 1e6:.2f} s"
+    if us >= 1e3:
+        return f"{us / 1e3:.3g} ms"
+    return f"{us:.3g} us"
+
+
+def _axis_prov(d: dict, key: str) -> str:
+    """Where axis ``key`` of scaling_planners.json was measured (each axis keeps its run)."""
+    p = d.get("provenance", {}).get(key) or d
+    git = f", git {d['machine']['git']}" if p.get("started") == d.get("started") else ""
+    return (f"_axis {key}: `{_common.scrub(p['command'])}`, {p['started']}, load average "
+            f"{p['load_before']} before{git}._")  # fmt: skip
+
+
+def planners() -> str:
+    """``kmeans``, ``hchp`` and ``greedy-predictive`` against N, M and V (scaling_planners.json)."""
+    d = _common.read("scaling_planners")
+    if d is None:
+        return _missing("python benchmarks/bench_scaling.py --planners")
+    names = {"N": "observers N", "M": "targets M", "V": "vertices V"}
+    out = []
+    for key in ("N", "M", "V"):
+        a = d["axes"].get(key)
+        if not a:
+            out.append(_missing(f"python benchmarks/bench_scaling.py --planners --axes {key}"))
+            continue
+        ctrls = [c for c in d["controllers"] if c != "hold"]
+        fits = []
+        for c in ctrls:
+            f = a["fits"][c]
+            fits.append(f"`{c}` per plan ~{key}^{f['net_plan']['exponent']:.2f}, per step "
+                        f"~{key}^{f['per_step']['exponent']:.2f}")  # fmt: skip
+        rows = [_row([names[key], *(f"`{c}` per plan (run of 1,500 steps)" for c in ctrls)]),
+                "|---" * (len(ctrls) + 1) + "|"]  # fmt: skip
+        for point in a["points"]:
+            cells = [f"{point['value']:,}"]
+            for c in ctrls:
+                x = point["controllers"][c]
+                plan = x.get("net_plan_us", 0.0)
+                cells.append(f"{_si_us(plan) if plan > 0 else '~0'} "
+                             f"({_dur(x['cpu_per_step_us'] * 1500 / 1e6)})")  # fmt: skip
+            rows.append(_row(cells))
+        out.append(f"**Against {names[key]}** (CPU time; exponents fitted over the upper 4 "
+                   f"points): " + "; ".join(fits) + ".\n\n" + "\n".join(rows) + "\n\n"
+                   + _axis_prov(d, key))  # fmt: skip
+    return "\n\n".join(out)
+
+
+def planners_density() -> str:
+    """The base world grown k times at its density (axis D of scaling_planners.json)."""
+    d = _common.read("scaling_planners")
+    a = (d or {}).get("axes", {}).get("D")
+    if not a:
+        return _missing("python benchmarks/bench_scaling.py --planners --axes D")
+    ctrls = [c for c in d["controllers"] if c != "hold"]
+    rows = [_row(["k", "N", "M", *(f"`{c}`" for c in ctrls)]), "|---:" * (len(ctrls) + 3) + "|"]
+    for point in a["points"]:
+        cells = [point["value"], f"{point['n_observers']:,}", f"{point['n_targets']:,}"]
+        cells += [_si_us(point["controllers"][c]["net_plan_us"]) for c in ctrls]
+        rows.append(_row(cells))
+    fits = ", ".join(f"`{c}` (N M)^{a['fits'][c]['net_plan_vs_nm']['exponent']:.2f}"
+                     for c in ctrls)  # fmt: skip
+    return ("\n".join(rows) + "\n\nPer plan, net of `hold`'s step, fitted over the upper 4 points "
+            f"against N M: {fits}.\n\n" + _axis_prov(d, "D"))  # fmt: skip
+
+
+def planners_large() -> str:
+    """``greedy-predictive`` on the large world (``large`` of scaling_planners.json)."""
+    d = _common.read("scaling_planners")
+    big = (d or {}).get("large")
+    if not big:
+        return _missing("python benchmarks/bench_scaling.py --planners --axes L")
+    return (f"N = {big['n_observers']:,}, M = {big['n_targets']:,}, V = {big['n_vertices']:,} "
+            f"(seed {big['seed']}): the first plan **{_dur(big['first_plan_cpu_s'])}** of CPU, "
+            f"each of the next 4 **{_dur(big['later_plan_cpu_s'])}** (runs of "
+            + " and ".join(str(r["n_steps"]) for r in big["runs"])
+            + f" steps on the same world, built in {_dur(big['world_build_s'])}).\n\n"
+            + _axis_prov(d, "L"))  # fmt: skip
+
+
+def _tie_counts(t: dict, plans: int) -> str:
+    """Ties per plan: in all, then decided by the O(N) bounds / fast sums / float64 sums /
+    exact sums."""
+    parts = [t[k] / plans for k in ("decided_by_bounds", "fast_sums", "double_sums", "exact_sums")]
+
+    def per_plan(x):
+        return f"{x:.0f}" if x >= 10 else f"{x:.2g}"
+
+    return f"{per_plan(t['tied'] / plans)}: " + " / ".join(map(per_plan, parts))
+
+
+def tiebreak(label: str = "") -> str:
+    """``hch``/``hchp`` per plan before and after the bounded spread tie-break
+    (tiebreak-before{label}.json against tiebreak-after{label}.json)."""
+    before = _common.read(f"tiebreak-before{label}")
+    after = _common.read(f"tiebreak-after{label}")
+    if after is None:
+        return _missing(f"python benchmarks/bench_tiebreak.py --label after{label}")
+    rows = [_row(["N", "`hch` before", "`hch` after", "`hchp` before", "`hchp` after",
+                  "ties after, per plan"]), "|---" * 6 + "|"]  # fmt: skip
+    for n in after["ns"]:
+        b = (before or {}).get("points", {}).get(str(n), {})
+        a = after["points"][str(n)]
+
+        def hch(x):
+            return f"{_si_us(x['plan_us'])} ({_pct(x['tie_share'])})" if x else "–"
+
+        cells = [n, hch(b.get("hch")), hch(a["hch"]),
+                 _si_us(b["hchp"]["plan_us"]) if b else "–", _si_us(a["hchp"]["plan_us"]),
+                 _tie_counts(a["hch"]["ties"], a["hch"]["plans"])]  # fmt: skip
+        rows.append(_row(cells))
+    fits = []
+    for c in ("hch", "hchp"):
+        e = [f"N^{x['fits'][c]['exponent']:.2f} {w}" for x, w in ((before, "before"),
+             (after, "after")) if x]  # fmt: skip
+        fits.append(f"`{c}` " + ", ".join(e))
+    prov = [f"{w}: " + _prov(x).strip("_") for x, w in ((before, "before"), (after, "after")) if x]
+    return ("\n".join(rows) + "\n\nFitted over the upper 4 points: " + "; ".join(fits)
+            + ". (In brackets: the tie-break's share of the `hch` plan, against the same plan "
+            "with ties not broken. Ties per plan: all, then decided by the O(N) bounds / the "
+            "float32 sums / the float64 sums / the exact sum.)\n\n"
+            + "\n".join(f"_{p}_" for p in prov))  # fmt: skip
+
+
+def profile_hchp() -> str:
+    """Where an ``hchp`` plan spends its time at large N and M (profile_hchp.json)."""
+    d = _common.read("profile_hchp")
+    if d is None:
+        return _missing("python benchmarks/profile_hchp.py")
+    rows = [_row(["N x M", "perturb", "predict", "score", "tie-break", "points per target"]),
+            "|---" * 6 + "|"]  # fmt: skip
+    for size, x in d["sizes"].items():
+        n, m = size.split("x")
+        tie = x["tie_break"]
+        rows.append(_row([f"{int(n):,} x {int(m):,}", _si_us(x["perturb"]), _si_us(x["predict"]),
+                          _si_us(x["score"]), _si_us(tie) if tie > 0.05 * x["score"] else "~0",
+                          f"{x['points_per_target']:.2f}"]))  # fmt: skip
+    text = "\n".join(rows) + "\n\n" + _prov(d)
+    rerun = d.get("rerun_of_500")
+    if rerun:
+        text += (f" _Rows {', '.join(rerun['sizes'])} from `{_common.scrub(rerun['command'])}`, "
+                 f"{rerun['started']}, load average {rerun['load_before']} before._")  # fmt: skip
+    return text
+
+
 def memory() -> str:
     d = _common.read("memory")
     if d is None:
@@ -470,10 +618,11 @@ def interrupt() -> str:
     if d is None:
         return _missing("python benchmarks/bench_interrupt.py")
     s = d["exit_seconds"]
+    times = _stats(s) if "median" in s else ["–", "–", "–"]  # no trial exited as it should
     rows = [
         "| revision | trials | failed | median | min | max |",
         "|---|---:|---:|---:|---:|---:|",
-        _row([f"`{d['machine']['git']}`", len(d["trials"]), d["failed"], *_stats(s)]),
+        _row([f"`{d['machine']['git']}`", len(d["trials"]), d["failed"], *times]),
     ]
     return (
         f"Time from SIGINT to the exit of `{_common.scrub(d['run'])}`, interrupted after "
@@ -819,6 +968,13 @@ DOCUMENTS = {
         "steps": steps,
         "latency": latency,
         "scaling": scaling,
+        "planners": planners,
+        "planners_density": planners_density,
+        "planners_large": planners_large,
+        "tiebreak": tiebreak,
+        "tiebreak_single": functools.partial(tiebreak, "-single"),
+        "tiebreak_sparse": functools.partial(tiebreak, "-sparse"),
+        "profile_hchp": profile_hchp,
         "memory": memory,
         "compile": compile_,
         "interrupt": interrupt,
