@@ -5,7 +5,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ctograph._kernels.nearest import ONE_BRUTE, nearest_goals_nb, nearest_one_nb
+from ctograph._kernels.nearest import ONE_BRUTE, kth_smallest_nb, nearest_goals_nb, nearest_one_nb
 
 
 def _nearest_goals_brute(x, y, observers, max_moves):
@@ -65,3 +65,23 @@ def test_nearest_goals_are_the_nearest_lower_index_first(n, max_moves, extent, s
     observers[0] = x[0], y[0]
     got = nearest_goals_nb(x, y, observers, max_moves)
     assert np.array_equal(got, _nearest_goals_brute(x, y, observers, max_moves))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.sampled_from([0.0, 1.0, 2.0, np.inf, np.nan]),
+            st.floats(-1e6, 1e6, allow_nan=False),
+        ),
+        min_size=1,
+        max_size=60,
+    ),
+    st.data(),
+)
+def test_kth_smallest_is_what_np_partition_gives(values, data):
+    values = np.array(values)
+    k = data.draw(st.integers(0, values.shape[0] - 1))
+    got = kth_smallest_nb(values, values.shape[0], k, np.empty(values.shape[0]))
+    want = np.partition(values, k)[k]
+    assert got == want or (np.isnan(got) and np.isnan(want))

@@ -79,7 +79,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import inline, jit
-from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, nearest_goals_nb
+from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, grown_nb, nearest_goals_nb
 from ctograph._kernels.prediction import (
     default_limits,
     effective_kind,
@@ -432,12 +432,8 @@ def close_pairs_nb(x, y, present, reach2):
         close[:n_close].sort()
         if n_pairs + n_close > first.shape[0]:
             size = max(2 * first.shape[0], n_pairs + n_close)
-            grown = np.empty(size, dtype=np.int64)
-            grown[:n_pairs] = first[:n_pairs]
-            first = grown
-            grown = np.empty(size, dtype=np.int64)
-            grown[:n_pairs] = second[:n_pairs]
-            second = grown
+            first = grown_nb(first, n_pairs, size)
+            second = grown_nb(second, n_pairs, size)
         for i in range(n_close):
             first[n_pairs] = a
             second[n_pairs] = close[i]
@@ -766,17 +762,19 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     qy = np.empty(n_blocks)
     there = np.empty(n_blocks, dtype=np.bool_)
     # the points of each (goal, block) looked up at the goal's own place, in ``memo``, for
-    # the goals of considered moves (``used``, ascending; the rest have no slot)
-    n_shared = 0
-    shared_goals = np.empty(n_considered, dtype=np.int64)
+    # the goals of considered moves (``slot_of``: their rank, ascending; the rest have none)
+    slot_of = np.full(n_goal, -1, dtype=np.int64)  # a used goal's rank among the used
     for i_move in range(n_considered):
         c = considered[i_move] % width
         if c < n_goal:
-            shared_goals[n_shared] = c
-            n_shared += 1
-    used = np.unique(shared_goals[:n_shared])
-    memo_start = np.full(used.shape[0] * n_blocks, -1, dtype=np.int64)
-    memo_end = np.empty(used.shape[0] * n_blocks, dtype=np.int64)
+            slot_of[c] = 0
+    n_used = 0
+    for c in range(n_goal):
+        if slot_of[c] == 0:
+            slot_of[c] = n_used
+            n_used += 1
+    memo_start = np.full(n_used * n_blocks, -1, dtype=np.int64)
+    memo_end = np.empty(n_used * n_blocks, dtype=np.int64)
     memo = np.empty(max(1024, n_points), dtype=np.int64)
     n_memo = 0
     n = 0
@@ -785,12 +783,10 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         k = mv // width
         c = mv - k * width
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
-            grown = np.empty(max(2 * buf.shape[0], n + n_points), dtype=np.int64)
-            grown[:n] = buf[:n]
-            buf = grown
+            buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points))
         slot = -1
         if c < n_goal:
-            slot = np.searchsorted(used, c)
+            slot = slot_of[c]
             if c < n_anchor:  # as move_goals_nb
                 a = first[c]
                 a2 = second[c]
@@ -872,9 +868,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             if shared:
                 found = n - first_point
                 if n_memo + found > memo.shape[0]:
-                    grown = np.empty(max(2 * memo.shape[0], n_memo + found), dtype=np.int64)
-                    grown[:n_memo] = memo[:n_memo]
-                    memo = grown
+                    memo = grown_nb(memo, n_memo, max(2 * memo.shape[0], n_memo + found))
                 memo_start[key] = n_memo
                 for i in range(first_point, n):
                     memo[n_memo] = buf[i]

@@ -59,6 +59,56 @@ ONE_BRUTE = 96
 
 
 @jit
+def grown_nb(items, n, size):
+    """A new int64 array of ``size`` (>= n) whose first n entries are ``items[:n]``.
+
+    Copied by a loop: a slice assignment would compile numba's broadcasting
+    checks, seconds of every cold start.
+    """
+    out = np.empty(size, dtype=np.int64)
+    for i in range(n):
+        out[i] = items[i]
+    return out
+
+
+@jit
+def kth_smallest_nb(values, n, k, scratch):
+    """The k-th smallest (0-based) of ``values[:n]``, 0 <= k < n: the value
+    ``np.partition(values[:n], k)[k]`` gives (NaN ranks last), by a quickselect on
+    ``scratch[:n]`` (a hand-written loop compiles in a fraction of the time
+    ``np.partition`` takes)."""
+    m = 0
+    for i in range(n):
+        if not np.isnan(values[i]):
+            scratch[m] = values[i]
+            m += 1
+    if k >= m:
+        return np.nan
+    lo = 0
+    hi = m - 1
+    while lo < hi:
+        pivot = scratch[(lo + hi) // 2]
+        i = lo
+        j = hi
+        while i <= j:
+            while scratch[i] < pivot:
+                i += 1
+            while scratch[j] > pivot:
+                j -= 1
+            if i <= j:
+                scratch[i], scratch[j] = scratch[j], scratch[i]
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            return scratch[k]
+    return scratch[k]
+
+
+@jit
 def item_grid_nb(x, y):
     """The items (x[i], y[i]), all finite, bucketed on a grid over their bounding box.
 
@@ -205,11 +255,11 @@ def _nearest_one_grid_nb(items, points, out):
 
 
 @jit
-def _select_nearest_nb(dist2, index, n, max_moves, out):
+def _select_nearest_nb(dist2, index, n, max_moves, out, scratch):
     """The ``max_moves`` of the n items ``index[:n]`` (ascending) of least ``dist2[:n]``:
     all below the ``max_moves``-th smallest, and at it the first ones; written ascending
     into ``out[:max_moves]``. Returns that smallest squared distance (the cut)."""
-    cut = np.partition(dist2[:n], max_moves - 1)[max_moves - 1]
+    cut = kth_smallest_nb(dist2, n, max_moves - 1, scratch)
     at_cut = max_moves
     for i in range(n):
         if dist2[i] < cut:
@@ -257,6 +307,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
     n_obs = observers.shape[0]
     out = np.empty((n_obs, max_moves), dtype=np.int64)
     dist2 = np.empty(n_goal)
+    scratch = np.empty(n_goal)
     index = np.empty(n_goal, dtype=np.int64)
     finite = True
     for c in range(n_goal):
@@ -270,7 +321,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
                 dx = x[c] - observers[k, 0]
                 dy = y[c] - observers[k, 1]
                 dist2[c] = dx * dx + dy * dy
-            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
+            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k], scratch)
         return out
     x_lo, y_lo, cell, nx, ny, start, order = item_grid_nb(x, y)
     found = np.empty(n_goal, dtype=np.int64)
@@ -283,7 +334,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
                 dx = x[c] - ox
                 dy = y[c] - oy
                 dist2[c] = dx * dx + dy * dy
-            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k])
+            _select_nearest_nb(dist2, index, n_goal, max_moves, out[k], scratch)
             continue
         cx0, cy0 = cell_of_nb(ox, oy, x_lo, y_lo, cell, nx, ny)
         n_found = 0
@@ -297,7 +348,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
                     dx = x[found[i]] - ox
                     dy = y[found[i]] - oy
                     dist2[i] = dx * dx + dy * dy
-                cut = np.partition(dist2[:n_found], max_moves - 1)[max_moves - 1]
+                cut = kth_smallest_nb(dist2, n_found, max_moves - 1, scratch)
                 if everything or cut < reach * reach * (1.0 - RING_MARGIN):
                     break
             elif everything:
@@ -308,5 +359,5 @@ def nearest_goals_nb(x, y, observers, max_moves):
             dx = x[found[i]] - ox
             dy = y[found[i]] - oy
             dist2[i] = dx * dx + dy * dy
-        _select_nearest_nb(dist2, found, n_found, max_moves, out[k])
+        _select_nearest_nb(dist2, found, n_found, max_moves, out[k], scratch)
     return out

@@ -33,11 +33,20 @@ def observers_within_nb(observers, points, sensor_range, out):
 
 
 @jit
+def _copy_points_nb(src, dst):
+    """``dst[:] = src`` for (n, 2) arrays, by loops (an array assignment compiles numba's
+    broadcasting checks, seconds of every cold start, for no gain here)."""
+    for i in range(src.shape[0]):
+        dst[i, 0] = src[i, 0]
+        dst[i, 1] = src[i, 1]
+
+
+@jit
 def record_nb(tracks, row, state, sensor_range):
     """Write the current ``state`` into row ``row`` of ``tracks`` (which must be recording)."""
-    tracks.observers[row] = state.observers
-    tracks.targets[row] = state.target_xy
-    tracks.destinations[row] = state.destinations
+    _copy_points_nb(state.observers, tracks.observers[row])
+    _copy_points_nb(state.target_xy, tracks.targets[row])
+    _copy_points_nb(state.destinations, tracks.destinations[row])
     observers_within_nb(state.observers, state.target_xy, sensor_range, tracks.observed[row])
     tg = state.targets
     edges = tracks.edges[row]
