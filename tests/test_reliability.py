@@ -29,6 +29,7 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.fixture
 def folder(tmp_path):
     hostile._files(tmp_path)
     yield tmp_path
