@@ -109,6 +109,18 @@ def rho(cells, worlds=None) -> str:
     the oracle's runs are the uniform ones: not run (``sumo``, where it predicts
     as uniform) or stored with the very same rho on every seed (random walk).
     Runs of other than 20 seeds name their count in the row's label.
+
+    Parameters
+    ----------
+    cells : list of (str, str)
+        The rows: (world, motion) keys of ``traffic.json``'s ``results``.
+    worlds : dict, optional
+        World key -> row label, where it differs from :data:`WORLDS`.
+
+    Returns
+    -------
+    str
+        The table, one provenance line per run, one line per missing cell.
     """
     found, lacking, d = _cells(cells)
     rows = [
@@ -151,6 +163,7 @@ def quality(cells_h) -> str:
 
     ``cells_h``: ((world, motion), horizons) pairs, the rows shown. The
     oracle's figures are given even where they are the uniform ones (random walk).
+    Returns the table, one provenance line per run, one line per missing cell.
     """
     found, lacking, d = _cells([c for c, _ in cells_h])
     horizons = dict(cells_h)
@@ -184,6 +197,8 @@ def quality_sumo(cells_h) -> str:
     ("top within SR") and the probability put within SR of it ("mass within
     SR"). The oracle predicts as uniform there and is left out. Quality runs of
     other than 5 seeds name their count in the row's label.
+    ``cells_h``: ((world, motion), horizons) pairs, the rows shown. Returns the
+    table, one provenance line per run, one line per missing cell.
     """
     found, lacking, d = _cells([c for c, _ in cells_h])
     horizons = dict(cells_h)
@@ -216,6 +231,8 @@ def quality_speeds(cells_h) -> str:
     spatial measures where the uniform ones equal those of the same world and
     motion without road speeds, i.e. the same traffic, in which only what
     ``learned`` learns (the speeds too) changed (the sumo cells).
+    ``cells_h``: ((world, motion), horizons) pairs, the rows shown. Returns the
+    table, one provenance line per run, one line per missing cell.
     """
     found, lacking, d = _cells([c for c, _ in cells_h])
     horizons = dict(cells_h)
