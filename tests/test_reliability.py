@@ -22,7 +22,6 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 INPUTS = hostile.run_inputs()
 
 
-@pytest.fixture
 def _default_sigint() -> None:
     """As a terminal's Ctrl-C: the child gets SIGINT's default disposition even when this
     process was started with SIGINT ignored (a shell's background job)."""
