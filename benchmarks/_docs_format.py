@@ -53,3 +53,21 @@ def _ms(s: dict) -> str:
     if s["median"] >= 1.0:
         return f"{s['median']:.2f} s ({s['min']:.2f}-{s['max']:.2f})"
     return f"{s['median'] * 1e3:.1f} ms ({s['min'] * 1e3:.1f}-{s['max'] * 1e3:.1f})"
+
+
+def _us(us: float) -> str:
+    """A duration given in microseconds: s from 1 s, ms from 1 ms, else us (3 digits or so)."""
+    if us >= 1e6:
+        return f"{us / 1e6:.2f} s"
+    if us >= 1e3:
+        return f"{us / 1e3:.0f} ms" if us >= 1e4 else f"{us / 1e3:.1f} ms"
+    return f"{us:.0f} us" if us >= 10 else f"{us:.1f} us"
+
+
+def _changes(changes: dict) -> str:
+    """The world of a run: the base configuration, or it with the ``--set`` changes."""
+    if not changes:
+        return "base configuration (docs/model.md §8)"
+    sets = ", ".join(f"{k} = {v:,}" if isinstance(v, int) else f"{k} = {v}"
+                     for k, v in changes.items())  # fmt: skip
+    return f"base configuration (docs/model.md §8) with {sets}"
