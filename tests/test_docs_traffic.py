@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import importlib.util
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -125,9 +126,9 @@ def test_rho_cells_are_the_stored_values(traffic, monkeypatch):
 def test_rho_bold_and_equal_signs_follow_the_data(traffic, monkeypatch):
     _serve(monkeypatch, traffic, STORED)
     rows = _table(traffic.SECTIONS["traffic_rho"]())
-    # random walk: the oracle's rho is the uniform's on every seed
+    # random walk: the oracle is the uniform prediction (not run, or the same rho every seed)
     rho = _cell("delaunay", "random-walk")["rho"]
-    assert rho["hchp/oracle"] == rho["hchp/uniform"]
+    assert rho.get("hchp/oracle", rho["hchp/uniform"]) == rho["hchp/uniform"]
     assert rows["Delaunay, random walk",]["hchp oracle"] == "="
     # trips: run, and its interval holds 0 on Delaunay
     assert rows["Delaunay, trips",]["hchp oracle"] == _paired(
@@ -207,10 +208,17 @@ def test_no_traffic_json_renders_only_the_commands(traffic, monkeypatch):
         assert "|" not in text and "no results yet" in text, name
 
 
+def _options(command: str) -> set[str]:
+    """A command's options, each flag with its value (their order does not matter)."""
+    return set(re.findall(r"--[\w-]+(?: (?!--)\S+)?", command))
+
+
 def test_each_stored_cell_names_the_command_that_made_it(traffic):
     for world, by in STORED["results"].items():
         for motion, cell in by.items():
-            assert traffic.command(world, motion) == cell["run"]["command"], (world, motion)
+            ours, stored = traffic.command(world, motion), cell["run"]["command"]
+            assert ours.split(" --")[0] == stored.split(" --")[0], (world, motion)
+            assert _options(ours) == _options(stored), (world, motion)
 
 
 def test_provenance_names_each_run_once(traffic, monkeypatch):
@@ -218,7 +226,8 @@ def test_provenance_names_each_run_once(traffic, monkeypatch):
     text = traffic.SECTIONS["traffic_rho"]()
     # four cells of one run: one line, with its load average
     assert text.count("_`python benchmarks/traffic_compare.py`, 20 seeds") == 1
-    assert "load average before [4.63, 4.28, 3.97]" in text
+    load = _cell("delaunay", "random-walk")["run"]["load_before"]
+    assert f"load average before {load}" in text
     text = traffic.SECTIONS["traffic_rho_speeds"]()
     assert f"{STORED['started']}, load average {STORED['load_before']}" in text  # the last run
     assert text.count("\n_`python benchmarks/traffic_compare.py") == 3
