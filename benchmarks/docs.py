@@ -26,6 +26,163 @@ import docs_traffic
 from _docs_format import _dur, _missing, _ms, _pct, _prov, _rate, _row, _stats
 
 
+def _latest_runs(d: dict, variant: str) -> list[dict]:
+    """The runs of ``variant`` in table1.json made by its last invocation (all if unknown)."""
+    runs = d["variants"][variant]["runs"]
+    last = [r for r in runs if r.get("measured", "") >= d["started"]]
+    return last or runs
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def _summary_rows() -> list[tuple[str, str, str]]:
+    """(target, measured, verdict) of each aim, from the stored results; rows whose results
+    are missing are left out."""
+    rows = []
+    t1 = _common.read("table1")
+    if t1:
+        runs = _latest_runs(t1, "table1")
+        wall = statistics.median(r["wall_seconds"] for r in runs)
+        cpu = statistics.median(r["cpu_seconds_total"] for r in runs)
+        rss = max(r["peak_rss_mb_total"] for r in runs)
+        pss = max(r["peak_pss_mb_total"] for r in runs)
+        when = runs[-1].get("measured", t1["started"])
+        rows.append(("whole Table 1 (1,040 runs), cold start of `ctograph table1` to the "
+                     "finished report: <= 10 s",
+                     f"{wall:.1f} s median of {len(runs)} runs ({when}), {cpu:.1f} s of CPU "
+                     f"over its processes; x{t1['paper_seconds'] / wall:,.0f} the paper's 93 h",
+                     _verdict(wall <= 10.0)))  # fmt: skip
+        rows.append(("a Table 1 sweep under 500 MB resident in total",
+                     f"{rss:.0f} MB, the RSS of its processes summed; {pss:.0f} MB PSS",
+                     _verdict(rss < 500.0)))  # fmt: skip
+    st = _common.read("steps")
+    if st:
+        by = {c["controller"]: c["run_ms"]["median"] for c in st["controllers"]}
+        if "kmeans" in by and "hchp" in by:
+            k, h = 200.0 / by["kmeans"], 1100.0 / by["hchp"]
+            rows.append((">= 50x faster per run than a straightforward Mesa implementation "
+                         "(0.2 s kmeans, 1.1 s hchp)",
+                         f"kmeans {by['kmeans']:.2f} ms a run (x{k:.0f}), hchp "
+                         f"{by['hchp']:.1f} ms (x{h:.0f}), world building included",
+                         _verdict(min(k, h) >= 50)))  # fmt: skip
+    pl = _common.read("plan_latency")
+    if pl:
+        by = {c["controller"]: c for c in pl["controllers"] if "error" not in c}
+        if "hch" in by:
+            c, r = by["hch"]["compiled_us"], by["hch"]["python_raw_us"]
+            rows.append(("one `hch` planning cycle, base configuration: median <= 20 us, "
+                         "p99 <= 100 us",
+                         f"{c['median']:.1f} / {c['p99']:.1f} us inside the compiled loop; "
+                         f"{r['median']:.1f} / {r['p99']:.1f} us timed from Python",
+                         _verdict(c["median"] <= 20 and c["p99"] <= 100)))  # fmt: skip
+            rows.append(
+                (
+                    "the paper: up to 2 s per HC+h cycle",
+                    f"x{2e6 / c['median']:,.0f} ({c['median']:.1f} us)",
+                    "",
+                )
+            )
+        if "hchp" in by:
+            c = by["hchp"]["compiled_us"]
+            rows.append(("`hchp` at its default horizon (h = 10): p99 <= 200 us",
+                         f"{c['p99']:.1f} us (median {c['median']:.1f} us, max "
+                         f"{c['max']:.0f} us)", _verdict(c["p99"] <= 200)))  # fmt: skip
+    sc = _common.read("scaling")
+    m_axis = (sc or {}).get("axes", {}).get("M")
+    if m_axis:
+        rates = [(p["value"], p["controllers"]["hold"]["target_steps_per_second"])
+                 for p in m_axis["points"] if p["value"] >= 1000]  # fmt: skip
+        if rates:
+            lo, hi = min(r for _, r in rates), max(r for _, r in rates)
+            rows.append(("simulation with `hold`: >= 1 million target-steps per second per "
+                         "core, large M",
+                         f"{lo / 1e6:.0f}-{hi / 1e6:.0f} million (M = {rates[0][0]:,}-"
+                         f"{rates[-1][0]:,}, N = 12)", _verdict(lo >= 1e6)))  # fmt: skip
+    mem = _common.read("memory")
+    if mem:
+        big = [r for r in mem["axes"].get("n_targets", []) if "error" not in r]
+        top = max((r["value"] for r in big), default=0)
+        at = [r for r in big if r["value"] == top]
+        if at:
+            worst = max(r["peak_growth_mb"] for r in at)
+            rows.append(("a run without trajectories holds O(N + M + graph) memory "
+                         "(verdict: at most 1 kB per target at the largest M)",
+                         "peak growth " + ", ".join(f"{r['peak_growth_mb']:.1f} MB "
+                                                    f"(`{r['controller']}`)" for r in at)
+                         + f" at M = {top:,}", _verdict(worst * 1e6 / top <= 1000)))  # fmt: skip
+    cp = _common.read("compile")
+    after = ((cp or {}).get("sources") or {}).get("after")
+    if after and after.get("controllers"):
+        cold = {n: c["cold"]["process_s"] for n, c in after["controllers"].items()}
+        slow = max(cold, key=cold.get)
+        rows.append(("first run with an empty numba cache: `kmeans` under 15 s, any "
+                     "controller under 30 s",
+                     f"`kmeans` {cold.get('kmeans', float('nan')):.1f} s; slowest `{slow}` "
+                     f"{cold[slow]:.1f} s (`{after['source']}`; section 6)",
+                     "kmeans " + _verdict(cold.get("kmeans", 99) < 15) + ", all "
+                     + _verdict(cold[slow] < 30)))  # fmt: skip
+    cl = _common.read("cluster")
+    if cl and "dask-warm" in cl.get("summary", {}):
+        warm, cold_ = cl["summary"]["dask-warm"], cl["summary"].get("dask-cold", {})
+        rounds = ", ".join(f"{x:.2f}" for x in warm.get("wall_over_local_by_round", []))
+        text = (f"warm workers x{warm['wall_over_local_paired']:.2f} wall (rounds {rounds}), "
+                f"x{warm['cpu_over_local']:.2f} CPU")  # fmt: skip
+        if cold_:
+            text += (f"; fresh workers x{cold_['wall_over_local_paired']:.2f} wall, "
+                     f"x{cold_['cpu_over_local']:.2f} CPU")  # fmt: skip
+        rows.append(("a 20,000-run sweep on a 2-worker Dask `LocalCluster` within 15 % of the "
+                     "local backend (section 15)", text,
+                     "warm " + _verdict(warm["wall_over_local_paired"] <= 1.15)
+                     + (", fresh " + _verdict(cold_["wall_over_local_paired"] <= 1.15)
+                        if cold_ else "")))  # fmt: skip
+    gp = _common.read("greedy_pair")
+    if gp:
+        sp = gp["speedup_cpu"]
+        lat = _common.read("plan_latency_greedy")
+        text = (f"x{sp['median']:.2f} CPU per run against `{gp['base_revision']}` (rounds "
+                f"{min(sp['rounds']):.2f}-{max(sp['rounds']):.2f}), "
+                f"{gp['bit_identical_runs']} runs bit-identical")  # fmt: skip
+        if lat and lat["controllers"] and "error" not in lat["controllers"][0]:
+            c = lat["controllers"][0]["compiled_us"]
+            text += f"; plan median {c['median']:.0f} us, p99 {c['p99']:.0f} us"
+        rows.append(
+            (
+                "`greedy-predictive`, base configuration: >= 5x faster per run, "
+                "bit-identical (section 14)",
+                text,
+                _verdict(sp["median"] >= 5),
+            )
+        )
+    sp_ = _common.read("scaling_planners")
+    big = (sp_ or {}).get("large")
+    if big:
+        rows.append(("`greedy-predictive`, N = 100, M = 1,000, V = 5,000: a plan in <= 20 ms",
+                     f"{_dur(big['later_plan_cpu_s'])} (later plans), "
+                     f"{_dur(big['first_plan_cpu_s'])} (the first; section 4)",
+                     _verdict(big["later_plan_cpu_s"] <= 0.02)))  # fmt: skip
+    dens = (sp_ or {}).get("axes", {}).get("D")
+    if dens:
+        fits = {c: f["net_plan_vs_nm"]["exponent"] for c, f in dens["fits"].items()}
+        rows.append(("no controller worse than O(N M) per plan where the disks are small "
+                     "against the field",
+                     ", ".join(f"`{c}` (N M)^{e:.2f}" for c, e in fits.items())
+                     + " (the base world grown at its density; section 4)",
+                     _verdict(max(fits.values()) <= 1.0)))  # fmt: skip
+    return rows
+
+
+def summary() -> str:
+    """Every aim of the performance issues against the last stored results."""
+    rows = [_row(["target", "measured", ""]), "|---|---|---|"]
+    rows += [_row(r) for r in _summary_rows()]
+    return (
+        "\n".join(rows) + "\n\nEach figure comes from the result file of the section "
+        "it names (or of section 1-3), which carries its command, time and load average."
+    )
+
+
 def machine() -> str:
     d = next((x for x in map(_common.read, ("table1", "steps", "plan_latency")) if x), None)
     if d is None:
@@ -961,6 +1118,7 @@ def sumo_speed() -> str:
 #: Which renderer fills which ``<!-- begin:NAME -->`` .. ``<!-- end:NAME -->`` of which file.
 DOCUMENTS = {
     "performance.md": {
+        "summary": summary,
         "kernels": kernels,
         "composition": composition,
         "machine": machine,
