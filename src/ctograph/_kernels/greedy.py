@@ -548,8 +548,9 @@ def anchors_nb(ax, ay, n_targets, block, pairs, r2):
     for j in range(n_targets):
         first[j] = j
         second[j] = -1
-    first[n_targets:] = pa
-    second[n_targets:] = pbb
+    for i in range(pa.shape[0]):  # by a loop: a slice assignment compiles seconds
+        first[n_targets + i] = pa[i]
+        second[n_targets + i] = pbb[i]
     return first, second
 
 

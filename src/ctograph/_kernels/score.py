@@ -310,7 +310,11 @@ def _pack(base, points, n_groups, n_unsure, n_pairs, work_f, work_i):
             unsure_row[q] = p
     else:
         perm = np.argsort(-key[:n_unsure], kind="mergesort")
-        unsure_row[:n_unsure] = unsure_row[:n_unsure][perm]
+        rows = np.empty(n_unsure, dtype=unsure_row.dtype)
+        for a in range(n_unsure):  # gathered by loops: a slice assignment compiles seconds
+            rows[a] = unsure_row[perm[a]]
+        for a in range(n_unsure):
+            unsure_row[a] = rows[a]
     near = np.empty(n_pairs, dtype=np.int32)
     q0 = 0
     for a in range(n_unsure):
