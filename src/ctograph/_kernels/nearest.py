@@ -118,15 +118,20 @@ def item_grid_nb(x, y):
     (cell ``gy * nx + gx``; each cell's items ascending).
     """
     n = x.shape[0]
-    x_lo = x.min()
-    y_lo = y.min()
-    extent = max(x.max() - x_lo, y.max() - y_lo)
+    x_lo = x_hi = x[0]
+    y_lo = y_hi = y[0]
+    for i in range(1, n):  # by a loop: np.min and np.max compile a second each
+        x_lo = min(x_lo, x[i])
+        x_hi = max(x_hi, x[i])
+        y_lo = min(y_lo, y[i])
+        y_hi = max(y_hi, y[i])
+    extent = max(x_hi - x_lo, y_hi - y_lo)
     side = min(MAX_CELLS, 1 + np.int64(math.sqrt(n / 4.0)))
     cell = extent / side
     if not cell > 0.0:
         cell = 1.0
-    nx = np.int64(math.floor((x.max() - x_lo) / cell)) + 1
-    ny = np.int64(math.floor((y.max() - y_lo) / cell)) + 1
+    nx = np.int64(math.floor((x_hi - x_lo) / cell)) + 1
+    ny = np.int64(math.floor((y_hi - y_lo) / cell)) + 1
     key = np.empty(n, dtype=np.int64)
     for i in range(n):
         gx = min(np.int64(math.floor((x[i] - x_lo) / cell)), nx - 1)
