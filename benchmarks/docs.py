@@ -1035,6 +1035,34 @@ def cluster(name: str = "cluster") -> str:
     )
 
 
+def dask_worker() -> str:
+    """One Dask worker's process CPU per chunk against the same chunk in-process."""
+    d = _common.read("dask_worker")
+    if d is None:
+        return _missing("python benchmarks/bench_dask_worker.py")
+    rows = [_row(["worker settings", "process CPU per chunk: median (min-max)",
+                  "over in-process"]), "|---|---:|---:|"]  # fmt: skip
+    names = {"local": "in-process (no Dask)", "dask-default": "Dask's defaults",
+             "dask-no-profile": "profiler off", "dask-quiet": "`QUIET_WORKERS`"}  # fmt: skip
+    for key, v in d["variants"].items():
+        c = v["process_cpu_s"]
+        ratio = v.get("process_cpu_over_local")
+        over = "–" if ratio is None else f"{(ratio - 1) * 100:+.0f} %"
+        rows.append(
+            _row(
+                [
+                    names.get(key, key),
+                    f"{_dur(c['median'])} ({_dur(c['min'])}-{_dur(c['max'])})",
+                    over,
+                ]
+            )
+        )
+    return (
+        f"Chunks of {d['runs']} runs of {d['steps']} steps, {d['repeats']} repeats in each "
+        f"of {d['rounds']} rounds:\n\n" + "\n".join(rows) + "\n\n" + _prov(d)
+    )
+
+
 def traffic_speed() -> str:
     d = _common.read("traffic_speed")
     if d is None:
@@ -1143,6 +1171,7 @@ DOCUMENTS = {
         "cluster": cluster,
         "cluster_chunk1250": functools.partial(cluster, "cluster_chunk1250"),
         "cluster_default_workers": functools.partial(cluster, "cluster_default_workers"),
+        "dask_worker": dask_worker,
         **docs_greedy.SECTIONS,
     },
     "traffic.md": {

@@ -20,7 +20,7 @@ import numpy as np
 from scipy import stats
 
 import _common
-from _docs_format import _missing, _row
+from _docs_format import _missing, _prov, _row
 
 COMMAND = "python benchmarks/traffic_compare.py"
 OSM = (
@@ -270,8 +270,26 @@ def quality_speeds(cells_h) -> str:
     return _finish(rows, lacking, provs)
 
 
+def hchp_oracle_reach() -> str:
+    """``hchp`` with the oracle against ``uniform`` as its reach and horizon change
+    (``benchmarks/hchp_oracle_reach.py``: paired seeds, 95 % Student-t half-widths)."""
+    d = _common.read("hchp_oracle_reach")
+    if d is None:
+        return _missing("python benchmarks/hchp_oracle_reach.py")
+    rows = [_row(["hchp on Helsinki trips", "rho, uniform", "rho, oracle", "oracle - uniform"]),
+            "|---|---:|---:|---:|"]  # fmt: skip
+    for name, v in d["variants"].items():
+        diff = f"{v['diff']:+.3f} ± {v['half']:.3f}"
+        if abs(v["diff"]) > v["half"]:  # the paired interval excludes 0
+            diff = f"**{diff}**"
+        rows.append(_row([name, f"{v['uniform']:.3f}", f"{v['oracle']:.3f}", diff]))
+    return (f"{d['seeds']} paired seeds; bold where the interval excludes 0.\n\n"
+            + "\n".join(rows) + "\n\n" + _prov(d))  # fmt: skip
+
+
 #: marker name -> renderer, for docs/traffic.md
 SECTIONS: dict = {
+    "hchp_oracle_reach": hchp_oracle_reach,
     "traffic_rho": functools.partial(
         rho,
         [(w, m) for w in ("delaunay", "helsinki") for m in ("random-walk", "trips")],

@@ -145,3 +145,22 @@ def test_quick_runs_write_nothing_the_documents_quote(run_all):
     for step in run_all.STEPS:
         for arg in step.command(quick=True):
             assert "docs" not in Path(arg).parts, (step.name, arg)
+
+
+def test_every_result_run_all_writes_is_rendered(bench_docs, run_all, monkeypatch):
+    """What ``run_all.py`` measures reaches the documents: each result file a step writes is
+    read by some renderer (the tables left by hand are history, of named runs)."""
+    common = sys.modules["_common"]
+    read = common.read
+    seen = set()
+
+    def recording(name):
+        seen.add(name)
+        return read(name)
+
+    monkeypatch.setattr(common, "read", recording)
+    for sections in bench_docs.DOCUMENTS.values():
+        for render in sections.values():
+            render()
+    written = {name for step in run_all.STEPS for name in step.results}
+    assert written <= seen, f"written by run_all.py, in no document: {sorted(written - seen)}"
