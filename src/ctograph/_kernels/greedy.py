@@ -578,7 +578,7 @@ def toward_arrived_nb(ox, oy, tx, ty, travelled):
     return ox + dx * f, oy + dy * f, False
 
 
-@inline
+@jit
 def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     """Per-window destinations of move c of observer k.
 
@@ -785,8 +785,29 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         c = mv - k * width
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
             buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points))
-        slot = slot_of[c] if c < n_goal else -1
-        move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy)
+        slot = -1
+        if c < n_goal:
+            slot = slot_of[c]
+            if c < n_anchor:  # as move_goals_nb
+                a = first[c]
+                a2 = second[c]
+                for w in range(n_windows):
+                    i = window_blocks[w] * n_targets
+                    if a2 < 0:
+                        gx[w] = ax[i + a]
+                        gy[w] = ay[i + a]
+                    else:
+                        gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
+                        gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
+            else:
+                for w in range(n_windows):
+                    gx[w] = cx[c - n_anchor]
+                    gy[w] = cy[c - n_anchor]
+        else:
+            src = observers if c == n_goal else destinations
+            for w in range(n_windows):
+                gx[w] = src[k, 0]
+                gy[w] = src[k, 1]
         dx = gx[0] - destinations[k, 0]
         dy = gy[0] - destinations[k, 1]
         if dx * dx + dy * dy <= keep2:
