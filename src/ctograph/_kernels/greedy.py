@@ -788,7 +788,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         slot = -1
         if c < n_goal:
             slot = slot_of[c]
-            if c < n_anchor:  # as move_goals_nb
+            if c < n_anchor:  # as move_goals_nb (calling it, inlined, costs 6 % of a run)
                 a = first[c]
                 a2 = second[c]
                 for w in range(n_windows):
