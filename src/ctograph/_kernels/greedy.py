@@ -79,7 +79,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ctograph._kernels import inline, jit
-from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, grown_nb, nearest_goals_nb
+from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, nearest_goals_nb
 from ctograph._kernels.prediction import (
     default_limits,
     effective_kind,
@@ -190,6 +190,19 @@ class Goals(NamedTuple):
     second: np.ndarray  #: (A,) int64, its second target (-1: a single target)
     cx: np.ndarray  #: (C,) float64, fixed points' x, field units
     cy: np.ndarray  #: (C,) float64, fixed points' y, field units
+
+
+@jit
+def grown_nb(items, n, size):
+    """A new int64 array of ``size`` (>= n) whose first n entries are ``items[:n]``.
+
+    Copied by a loop: a slice assignment would compile numba's broadcasting
+    checks, seconds of every cold start.
+    """
+    out = np.empty(size, dtype=np.int64)
+    for i in range(n):
+        out[i] = items[i]
+    return out
 
 
 @jit

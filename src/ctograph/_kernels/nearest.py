@@ -59,19 +59,6 @@ ONE_BRUTE = 96
 
 
 @jit
-def grown_nb(items, n, size):
-    """A new int64 array of ``size`` (>= n) whose first n entries are ``items[:n]``.
-
-    Copied by a loop: a slice assignment would compile numba's broadcasting
-    checks, seconds of every cold start.
-    """
-    out = np.empty(size, dtype=np.int64)
-    for i in range(n):
-        out[i] = items[i]
-    return out
-
-
-@jit
 def kth_smallest_nb(values, n, k, scratch):
     """The k-th smallest (0-based) of ``values[:n]``, 0 <= k < n: the value
     ``np.partition(values[:n], k)[k]`` gives (NaN ranks last), by a quickselect on
