@@ -114,6 +114,38 @@ def test_resolve_jobs():
         resolve_jobs(True)
 
 
+_THREADS_THEN_SWEEP = r"""
+import numba
+from numba import njit, prange
+
+@njit(parallel=True)
+def total(x):
+    s = 0.0
+    for i in prange(x.shape[0]):
+        s += x[i]
+    return s
+
+import numpy as np
+total(np.ones(8))  # numba's thread pool starts, one thread per core
+from ctograph.experiments.execute import limit_threads
+limit_threads()  # what an in-process sweep does first
+njit(lambda a: a + 1)(1)  # a later compilation rereads NUMBA_NUM_THREADS
+print("ok")
+"""
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs a thread pool of 2 or more")
+def test_limiting_threads_after_numba_started_its_pool_does_not_break_compiling():
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    env["PYTHONPATH"] = str(SRC)
+    p = subprocess.run([sys.executable, "-c", _THREADS_THEN_SWEEP], env=env,
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.strip() == "ok"
+
+
 # ------------------------------------------------------------- local pools
 linux_fork = pytest.mark.skipif(
     not sys.platform.startswith("linux"), reason="the fork pool is the default on Linux only"

@@ -110,9 +110,17 @@ def worker_count(jobs: int, n_chunks: int, oversubscribe: bool = False) -> int:
 
 
 def limit_threads() -> None:
-    """One thread per process for the numerical libraries (unless the environment says else)."""
+    """One thread per process for the numerical libraries (unless the environment says else).
+
+    ``NUMBA_NUM_THREADS`` is left alone once numba's thread pool has started in
+    this process (a vectorised environment, say): numba rereads it at every
+    compilation and refuses a value other than the pool's size.
+    """
+    parallel = sys.modules.get("numba.np.ufunc.parallel")
+    started = parallel is not None and getattr(parallel, "_is_initialized", False)
     for var in _THREAD_VARS:
-        os.environ.setdefault(var, "1")
+        if not (started and var == "NUMBA_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
 
 
 def resolve_jobs(jobs: int) -> int:
