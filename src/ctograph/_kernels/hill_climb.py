@@ -6,8 +6,10 @@ points to score against (the current positions, or for ``hchp`` the exact
 graph prediction ``horizon`` steps ahead), and lets
 :func:`ctograph._kernels.score.select_nb` pick one.
 
-The parameters are a :class:`HillClimbParams` record (built by
-``HillClimb.params_record``).
+The parameters are a :class:`HillClimbParams` record (``hc``, ``hch``) or
+a :class:`PredictiveHillClimbParams` (``hchp``), built by
+``HillClimb.params_record``; each type has its kernel
+(:func:`plan_hill_climb_nb`, :func:`plan_predictive_hill_climb_nb`).
 
 Random draws: coordinate d of observer k in candidate i is perturbed by
 ``delta * (2 u - 1)`` with ``u = uniform(key, call, 2 N i + 2 k + d)``; with
@@ -27,7 +29,7 @@ HCHP = 2
 
 
 class HillClimbParams(NamedTuple):
-    """Parameters of ``hc``, ``hch`` and ``hchp``."""
+    """Parameters of ``hc`` and ``hch`` (and, as :class:`PredictiveHillClimbParams`, ``hchp``)."""
 
     variant: int  #: HC, HCH or HCHP
     n_candidates: int  #: C, candidates per update, >= 1
@@ -37,6 +39,17 @@ class HillClimbParams(NamedTuple):
     horizon: int  #: h, steps, >= 0 (already resolved if it was "the update period")
     max_paths: int  #: cap on predicted points per target, >= 1
     predictor: int = 0  #: hchp's turns: UNIFORM, LEARNED or ORACLE (_kernels.prediction)
+
+
+class PredictiveHillClimbParams(HillClimbParams):
+    """``hchp``'s record: the fields of :class:`HillClimbParams` in a type of its own.
+
+    Planners are chosen by record type while compiling (``_kernels.planner``),
+    so ``hc`` and ``hch`` compile without the prediction (about 8 s of a cold
+    start) and ``hchp`` without the current-position path it does not take.
+    """
+
+    __slots__ = ()
 
 
 def n_points(variant, n_targets, horizon, max_paths):
@@ -97,78 +110,111 @@ def perturb_nb(base, n_candidates, delta, single, key, call, width, height, out)
 
 
 @inline
-def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
-    """One planning call of ``hc``/``hch``/``hchp``; writes the (N, 2) destinations into ``out``.
-
-    Arguments as every planner's (``_kernels.planner``); ``params`` a
-    :class:`HillClimbParams`, ``work`` at least :func:`workspace` long.
-    """
-    variant = params.variant
+def _candidates_nb(params, work, call, key, state, rules):
+    """Draw the C candidates into the head of ``work.f``; returns them, their base and the
+    end of their rows."""
     n_cand = params.n_candidates
-    delta = params.delta
-    single = params.single
-    from_destinations = params.from_destinations
-    horizon = params.horizon
-    max_paths = params.max_paths
-    observers = state.observers
-    destinations = state.destinations
-    targets = state.target_xy
-    tg = state.targets
-    width = rules.width
-    height = rules.height
-    sensor_range = rules.sensor_range
-    work_f = work.f
-    work_i = work.i
-    n_obs = observers.shape[0]
-    n_tgt = targets.shape[0]
-    base = destinations if from_destinations else observers
-
+    n_obs = state.observers.shape[0]
+    base = state.destinations if params.from_destinations else state.observers
     end = n_cand * n_obs * 2
-    cand = work_f[0:end].reshape((n_cand, n_obs, 2))
-    perturb_nb(base, n_cand, delta, single, key, call, width, height, cand)
+    cand = work.f[0:end].reshape((n_cand, n_obs, 2))
+    perturb_nb(base, n_cand, params.delta, params.single, key, call, rules.width, rules.height,
+               cand)  # fmt: skip
+    return cand, base, end
 
-    counts = work_i[0:n_tgt]
-    first = work_i[n_tgt : 2 * n_tgt]
-    distance = rules.target_speed * horizon
-    if variant == HCHP and horizon > 0:
-        reserved = n_tgt * max_paths
-        pts = work_f[end : end + 2 * reserved].reshape((reserved, 2))
-        weights = work_f[end + 2 * reserved : end + 3 * reserved]
-        if distance > 0.0:
-            kind = effective_kind(params.predictor, state.traffic)
-            rows = predict_packed_turns_nb(
-                graph, tg, distance, rules.u_turns, max_paths, pts, weights, first, counts, kind,
-                state.traffic,
-            )  # fmt: skip
-            unit = False
-        else:  # targets do not move: the prediction is where they are
-            for j in range(n_tgt):
-                pts[j, 0] = targets[j, 0]
-                pts[j, 1] = targets[j, 1]
-                weights[j] = 1.0
-                counts[j] = 1
-                first[j] = j
-            rows = n_tgt
-            unit = True
-    else:
-        reserved = n_tgt
-        rows = n_tgt
-        pts = targets
-        weights = work_f[end + 2 * reserved : end + 3 * reserved]
-        for j in range(n_tgt):
-            weights[j] = 1.0
-            counts[j] = 1
-            first[j] = j
-        unit = True
+
+@inline
+def _single_groups_nb(weights, counts, first):
+    """Target j a group of one point, row j, of weight 1."""
+    for j in range(counts.shape[0]):
+        weights[j] = 1.0
+        counts[j] = 1
+        first[j] = j
+
+
+@inline
+def _choose_nb(params, cand, base, pts, weights, first, counts, unit, rules, work, start):
+    """:func:`select_nb`'s choice of a candidate (-1: none), scratch from ``work.f[start:]``."""
+    n_tgt = counts.shape[0]
     choice, _, _ = select_nb(
-        cand, base, pts[:rows], weights[:rows], first, counts, sensor_range, variant != HC, unit,
-        work_f[end + 3 * reserved :], work_i[2 * n_tgt :],
+        cand, base, pts, weights, first, counts, rules.sensor_range, params.variant != HC, unit,
+        work.f[start:], work.i[2 * n_tgt :],
     )  # fmt: skip
+    return choice
+
+
+@inline
+def _write_nb(choice, cand, destinations, out):
+    """The chosen candidate, or the current destinations if none, into ``out``."""
     if choice >= 0:
-        for k in range(n_obs):
+        for k in range(out.shape[0]):
             out[k, 0] = cand[choice, k, 0]
             out[k, 1] = cand[choice, k, 1]
     else:
-        for k in range(n_obs):
+        for k in range(out.shape[0]):
             out[k, 0] = destinations[k, 0]
             out[k, 1] = destinations[k, 1]
+
+
+@inline
+def plan_hill_climb_nb(params, work, call, key, state, graph, rules, out):
+    """One planning call of ``hc``/``hch``; writes the (N, 2) destinations into ``out``.
+
+    Arguments as every planner's (``_kernels.planner``); ``params`` a
+    :class:`HillClimbParams`, ``work`` at least :func:`workspace` long. The
+    candidates are scored against the targets' current positions.
+    """
+    cand, base, end = _candidates_nb(params, work, call, key, state, rules)
+    targets = state.target_xy
+    n_tgt = targets.shape[0]
+    counts = work.i[0:n_tgt]
+    first = work.i[n_tgt : 2 * n_tgt]
+    weights = work.f[end + 2 * n_tgt : end + 3 * n_tgt]
+    _single_groups_nb(weights, counts, first)
+    choice = _choose_nb(params, cand, base, targets, weights, first, counts, True, rules, work,
+                        end + 3 * n_tgt)  # fmt: skip
+    _write_nb(choice, cand, state.destinations, out)
+
+
+@inline
+def plan_predictive_hill_climb_nb(params, work, call, key, state, graph, rules, out):
+    """One planning call of ``hchp``; writes the (N, 2) destinations into ``out``.
+
+    As :func:`plan_hill_climb_nb`, with a :class:`PredictiveHillClimbParams`:
+    the candidates are scored against the targets' packed graph prediction
+    ``horizon`` steps ahead (their current positions if the horizon is 0, the
+    prediction itself if the targets do not move).
+    """
+    cand, base, end = _candidates_nb(params, work, call, key, state, rules)
+    targets = state.target_xy
+    n_tgt = targets.shape[0]
+    counts = work.i[0:n_tgt]
+    first = work.i[n_tgt : 2 * n_tgt]
+    if params.horizon == 0:
+        weights = work.f[end + 2 * n_tgt : end + 3 * n_tgt]
+        _single_groups_nb(weights, counts, first)
+        choice = _choose_nb(params, cand, base, targets, weights, first, counts, True, rules,
+                            work, end + 3 * n_tgt)  # fmt: skip
+        _write_nb(choice, cand, state.destinations, out)
+        return
+    reserved = n_tgt * params.max_paths
+    pts = work.f[end : end + 2 * reserved].reshape((reserved, 2))
+    weights = work.f[end + 2 * reserved : end + 3 * reserved]
+    distance = rules.target_speed * params.horizon
+    if distance > 0.0:
+        kind = effective_kind(params.predictor, state.traffic)
+        rows = predict_packed_turns_nb(
+            graph, state.targets, distance, rules.u_turns, params.max_paths, pts, weights, first,
+            counts, kind, state.traffic,
+        )  # fmt: skip
+        unit = False
+    else:  # targets do not move: the prediction is where they are
+        for j in range(n_tgt):
+            pts[j, 0] = targets[j, 0]
+            pts[j, 1] = targets[j, 1]
+        _single_groups_nb(weights, counts, first)
+        rows = n_tgt
+        unit = True
+    choice = _choose_nb(params, cand, base, pts[:rows], weights[:rows], first, counts, unit,
+                        rules, work, end + 3 * reserved)  # fmt: skip
+    _write_nb(choice, cand, state.destinations, out)

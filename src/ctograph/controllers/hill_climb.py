@@ -32,7 +32,8 @@ Two choices the paper leaves open are options, the model's reading the default
   and spread are D's.
 
 :func:`plan_hill_climb_np` is the readable NumPy twin of
-``_kernels.hill_climb.plan_hill_climb_nb`` (bit-identical destinations).
+``_kernels.hill_climb.plan_hill_climb_nb`` and ``plan_predictive_hill_climb_nb``
+(bit-identical destinations).
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ class HillClimb(CompiledController):
 
     def params_record(self, scenario) -> kernels.HillClimbParams:
         p = self.params
-        return kernels.HillClimbParams(
+        return self.Params(
             int(self.variant),
             int(p["n_candidates"]),
             float(p["delta"]),
@@ -162,6 +163,8 @@ class HillClimbPrediction(HillClimb):
     name = "hchp"
     summary = "HC+h scored on the targets' predicted positions h steps ahead (the paper's HC+hp)"
     variant = kernels.HCHP
+    Params = kernels.PredictiveHillClimbParams
+    kernel = kernels.plan_predictive_hill_climb_nb
     PARAMS = {
         **_COMMON,
         "horizon": Param(
