@@ -158,10 +158,13 @@ def _summary_rows() -> list[tuple[str, str, str]]:
     sp_ = _common.read("scaling_planners")
     big = (sp_ or {}).get("large")
     if big:
+        text = (f"{_dur(big['later_plan_cpu_s'])} (later plans), "
+                f"{_dur(big['first_plan_cpu_s'])} (the first; section 4)")  # fmt: skip
+        budget = _common.read("greedy_budget")
+        if budget:
+            text += "; " + _cheapest_setting(budget)
         rows.append(("`greedy-predictive`, N = 100, M = 1,000, V = 5,000: a plan in <= 20 ms",
-                     f"{_dur(big['later_plan_cpu_s'])} (later plans), "
-                     f"{_dur(big['first_plan_cpu_s'])} (the first; section 4)",
-                     _verdict(big["later_plan_cpu_s"] <= 0.02)))  # fmt: skip
+                     text, _verdict(big["later_plan_cpu_s"] <= 0.02)))  # fmt: skip
     dens = (sp_ or {}).get("axes", {}).get("D")
     if dens:
         fits = {c: f["net_plan_vs_nm"]["exponent"] for c, f in dens["fits"].items()}
@@ -171,6 +174,20 @@ def _summary_rows() -> list[tuple[str, str, str]]:
                      + " (the base world grown at its density; section 4)",
                      _verdict(max(fits.values()) <= 1.0)))  # fmt: skip
     return rows
+
+
+def _cheapest_setting(budget: dict) -> str:
+    """The fastest setting of ``greedy_budget.py`` on its first world, and its rho cost."""
+    worlds = list(budget["worlds"].values())
+    names = list(budget["worlds"])
+    fastest = min(worlds[0]["variants"], key=lambda v: worlds[0]["variants"][v]["cpu_per_plan_ms"])
+    first = worlds[0]["variants"][fastest]
+    costs = ", ".join(
+        f"{name}: {w['variants'][fastest]['diff']:+.3f} ± {w['variants'][fastest]['half']:.3f}"
+        for name, w in zip(names, worlds, strict=True)
+    )
+    return (f"with `{fastest}`, {first['cpu_per_plan_ms']:.0f} ms a plan at a rho "
+            f"difference of {costs} (section 4, the prediction's budget)")  # fmt: skip
 
 
 def summary() -> str:

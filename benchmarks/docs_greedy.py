@@ -191,6 +191,34 @@ def greedy_fast_settings() -> str:
     )
 
 
+def greedy_budget() -> str:
+    """``greedy_budget.py``: the prediction's budget and points per target at city scale."""
+    d = _common.read("greedy_budget")
+    if d is None:
+        return _missing("python benchmarks/greedy_budget.py")
+    names = list(d["worlds"])
+    head = "| settings changed from the defaults |" + "".join(
+        f" {w}: CPU a plan | speed-up | rho | rho difference, 95 % CI |" for w in names
+    )
+    rows = [head, "|---|" + "---:|---:|---:|---:|" * len(names)]
+    for v in next(iter(d["worlds"].values()))["variants"]:
+        cells = [_settings(d["worlds"][names[0]]["variants"][v]["params"])]
+        for w in names:
+            r = d["worlds"][w]["variants"][v]
+            diff = "(the reference)" if not r["params"] else f"{r['diff']:+.4f} ± {r['half']:.4f}"
+            cells += [_run_ms(r["cpu_per_plan_ms"]), f"x{r['speedup']:.2f}",
+                      f"{r['mean_rho']:.4f}", diff]  # fmt: skip
+        rows.append(_row(cells))
+    return (
+        f"`greedy-predictive` on the worlds {' and '.join(names)} (the base 150 x 150 field, "
+        f"seeds 0-{d['seeds'] - 1}, T = {d['steps']} steps): CPU time a plan (each run's CPU "
+        "time over its plans, mean over the seeds), its speed-up over the defaults, the mean "
+        "rho, and the rho difference to the defaults, paired by seed, with its 95 % "
+        "Student-t interval. `max_expansions=-1` (the default) is a budget of 512 here."
+        "\n\n" + "\n".join(rows) + "\n\n" + _prov(d)
+    )
+
+
 #: marker name -> renderer, for docs/performance.md
 SECTIONS: dict = {
     "greedy_pair": greedy_pair,
@@ -198,4 +226,5 @@ SECTIONS: dict = {
     "greedy_profile_large": functools.partial(greedy_profile, "greedy_profile_large"),
     "plan_latency_greedy": plan_latency_greedy,
     "greedy_fast_settings": greedy_fast_settings,
+    "greedy_budget": greedy_budget,
 }

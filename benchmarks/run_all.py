@@ -39,6 +39,8 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
   ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
 - ``greedy-fast-settings`` (``greedy_fast_settings.py``: what coarser
   ``greedy-predictive`` settings buy in speed and cost in rho, 15 columns);
+- ``greedy-budget`` (``greedy_budget.py``: the prediction's expansion budget on
+  the large worlds, CPU a plan and rho paired);
 - ``tiebreak``, ``tiebreak-single``, ``tiebreak-sparse`` (``bench_tiebreak.py``:
   ``hch``/``hchp`` per plan against N and the tie-break's paths; the "before"
   side of docs/performance.md needs an export of the older revision, run by
@@ -246,6 +248,8 @@ STEPS = [
           "plan_latency_greedy"), ("plan_latency_greedy",)),
     Step("greedy-fast-settings", "greedy_fast_settings.py", ("--seeds", "20"), ("--seeds", "2"),
          ("greedy_fast_settings",)),
+    Step("greedy-budget", "greedy_budget.py", (), ("--seeds", "2", "--steps", "8", "--only",
+         "max_expansions=16"), ("greedy_budget",)),
     Step("tiebreak", "bench_tiebreak.py", ("--label", "after"),
          ("--label", "after", "--ns", "12,50,100", "--steps", "40", "--repeats", "1"),
          ("tiebreak-after",)),

@@ -22,6 +22,7 @@ RESULTS = {
     "greedy_profile_large": ("greedy_profile_large", "profile_greedy.py"),
     "plan_latency_greedy": ("plan_latency_greedy", "bench_plan.py"),
     "greedy_fast_settings": ("greedy_fast_settings", "greedy_fast_settings.py"),
+    "greedy_budget": ("greedy_budget", "greedy_budget.py"),
 }
 
 
@@ -67,7 +68,7 @@ def _serve(monkeypatch, common, name: str, data: dict) -> list[str]:
     return asked
 
 
-def test_the_sections_are_the_five_markers(mods):
+def test_the_sections_are_the_six_markers(mods):
     docs_greedy, _ = mods
     assert set(docs_greedy.SECTIONS) == set(RESULTS)
 
@@ -149,6 +150,20 @@ def test_greedy_fast_settings_shows_speed_up_and_the_bar(mods, monkeypatch):
     assert row[4] == f"1 of {len(v['columns'])}"
     assert row[5] == "**no**"
     assert _row(text, "the defaults")[5] == "yes"
+
+
+def test_greedy_budget_shows_time_speed_up_and_paired_difference_per_world(mods, monkeypatch):
+    docs_greedy, common = mods
+    d = _stored(common, "greedy_budget")
+    worlds = list(d["worlds"])
+    v = d["worlds"][worlds[-1]]["variants"]["max_expansions=16"]
+    v.update(cpu_per_plan_ms=1234.5, speedup=7.891, mean_rho=0.55555, diff=-0.01234, half=0.0042)
+    _serve(monkeypatch, common, "greedy_budget", d)
+    text = docs_greedy.SECTIONS["greedy_budget"]()
+    (row,) = [r for r in _cells(text) if r[0] == "`max_expansions=16`"]
+    assert row[-4:] == ["1.23 s", "x7.89", "0.5555", "-0.0123 ± 0.0042"]
+    assert _row(text, "the defaults")[4] == "(the reference)"
+    assert len(row) == 1 + 4 * len(worlds)
 
 
 def test_us_formats_microseconds(mods):

@@ -193,8 +193,8 @@ def test_twins_have_their_kernels_signatures(pair):
     assert twin.co_argcount == n and twin.co_varnames[:n] == kernel.co_varnames[:n]
 
 
-def _points_of_a_world(seed, **params):
-    scenario = Scenario(n_observers=5, n_targets=7, n_vertices=14, update_rate=0.5)
+def _points_of_a_world(seed, scenario=None, **params):
+    scenario = scenario or Scenario(n_observers=5, n_targets=7, n_vertices=14, update_rate=0.5)
     world = World.build(scenario, seed)
     p = GreedyPredictive(**params).params_record(scenario)
     m = scenario.n_targets
@@ -230,6 +230,34 @@ def test_collected_points_and_fixed_goals_match_the_twin(seed):
     assert anchors[0][0].shape[0] >= m
     assert np.array_equal(anchors[0][0], anchors[1][0])
     assert np.array_equal(anchors[0][1], anchors[1][1])
+
+
+#: Dense enough that a target passes several vertices in the horizon: the budget binds.
+DENSE = Scenario(n_observers=5, n_targets=7, n_vertices=1500, update_rate=0.5)
+
+
+@pytest.mark.parametrize("budget", [0, 3, 40, -1])
+def test_expansion_budget_matches_the_twin_and_binds_on_a_dense_graph(budget):
+    _, p, ((n, pts, ax, ay), (n2, pts2, ax2, ay2)) = _points_of_a_world(
+        1, DENSE, max_expansions=budget
+    )
+    assert p.max_expansions == budget and n == n2 > 0
+    for a, b in zip(pts, pts2, strict=True):
+        assert np.array_equal(a[:n], b[:n])
+    assert np.array_equal(ax, ax2) and np.array_equal(ay, ay2)
+    _, _, ((n_default, pts_default, _, _), _) = _points_of_a_world(1, DENSE)
+    same = n == n_default and all(
+        np.array_equal(a[:n], b[:n]) for a, b in zip(pts, pts_default, strict=True)
+    )
+    assert same == (budget == -1)  # a budget below the default's 512 changes the prediction
+
+
+def test_the_default_expansion_budget_is_the_documented_one():
+    runs = [ctograph.simulate(DENSE.replace(n_steps=40), make(NAME, **params), seed=2)
+            for params in ({}, {"max_expansions": 512})]  # fmt: skip
+    assert np.array_equal(runs[0].counts, runs[1].counts)
+    with pytest.raises(ConfigError, match="max_expansions"):
+        make(NAME, max_expansions=-2)
 
 
 # ------------------------------------------------------------- close pairs on a grid

@@ -81,6 +81,7 @@ import numpy as np
 from ctograph._kernels import inline, jit
 from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, nearest_goals_nb
 from ctograph._kernels.prediction import (
+    Limits,
     default_limits,
     effective_kind,
     empty_predicted,
@@ -155,6 +156,9 @@ class GreedyParams(NamedTuple):
     swap_sweeps: int  #: two-observer swap sweeps, >= 0
     idle: int  #: KEEP, STAY or SEEK
     predictor: int = 0  #: how predicted targets turn: UNIFORM, LEARNED or ORACLE
+    #: prediction expansions per target and block before each path is followed to one leaf
+    #: (``Limits.max_expansions``); -1: the default budget, ``default_limits(max_paths)``
+    max_expansions: int = -1
 
 
 class Points(NamedTuple):
@@ -212,13 +216,23 @@ def head_nb(pts, n):
 
 
 @jit
+def prediction_limits_nb(params):
+    """The :class:`~ctograph._kernels.prediction.Limits` of the prediction of a plan."""
+    limits = default_limits(params.max_paths)
+    if params.max_expansions < 0:
+        return limits
+    return Limits(limits.max_paths, limits.max_frontier, params.max_expansions)
+
+
+@jit
 def collect_points_nb(params, targets, graph, rules, pts, ax, ay, traffic):
     """Predicted points of every target at every sample block, with integer weights.
 
     Parameters
     ----------
     params : GreedyParams
-        Its ``steps``, ``weights`` and ``max_paths`` are read.
+        Its ``steps``, ``weights``, ``max_paths``, ``max_expansions`` and
+        ``predictor`` are read.
     targets : TargetState
         The M targets' edge states.
     graph : Graph
@@ -252,7 +266,7 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay, traffic):
     pb = pts.pb
     pj = pts.pj
     pr = pts.pr
-    limits = default_limits(max_paths)
+    limits = prediction_limits_nb(params)
     pred = empty_predicted(m, max_paths)
     oxy = pred.xy
     oprob = pred.prob

@@ -190,31 +190,34 @@ def plan_predictive_hill_climb_nb(params, work, call, key, state, graph, rules, 
     n_tgt = targets.shape[0]
     counts = work.i[0:n_tgt]
     first = work.i[n_tgt : 2 * n_tgt]
+    # One call of the scorer, whatever the branch: the points' array types unify, so that
+    # select_nb is compiled once (two call sites with two array layouts compiled it twice).
     if params.horizon == 0:
-        weights = work.f[end + 2 * n_tgt : end + 3 * n_tgt]
-        _single_groups_nb(weights, counts, first)
-        choice = _choose_nb(params, cand, base, targets, weights, first, counts, True, rules,
-                            work, end + 3 * n_tgt)  # fmt: skip
-        _write_nb(choice, cand, state.destinations, out)
-        return
-    reserved = n_tgt * params.max_paths
-    pts = work.f[end : end + 2 * reserved].reshape((reserved, 2))
-    weights = work.f[end + 2 * reserved : end + 3 * reserved]
-    distance = rules.target_speed * params.horizon
-    if distance > 0.0:
-        kind = effective_kind(params.predictor, state.traffic)
-        rows = predict_packed_turns_nb(
-            graph, state.targets, distance, rules.u_turns, params.max_paths, pts, weights, first,
-            counts, kind, state.traffic,
-        )  # fmt: skip
-        unit = False
-    else:  # targets do not move: the prediction is where they are
-        for j in range(n_tgt):
-            pts[j, 0] = targets[j, 0]
-            pts[j, 1] = targets[j, 1]
+        reserved = n_tgt
+        pts = targets
+        weights = work.f[end + 2 * reserved : end + 3 * reserved]
         _single_groups_nb(weights, counts, first)
         rows = n_tgt
         unit = True
+    else:
+        reserved = n_tgt * params.max_paths
+        pts = work.f[end : end + 2 * reserved].reshape((reserved, 2))
+        weights = work.f[end + 2 * reserved : end + 3 * reserved]
+        distance = rules.target_speed * params.horizon
+        if distance > 0.0:
+            kind = effective_kind(params.predictor, state.traffic)
+            rows = predict_packed_turns_nb(
+                graph, state.targets, distance, rules.u_turns, params.max_paths, pts, weights,
+                first, counts, kind, state.traffic,
+            )  # fmt: skip
+            unit = False
+        else:  # targets do not move: the prediction is where they are
+            for j in range(n_tgt):
+                pts[j, 0] = targets[j, 0]
+                pts[j, 1] = targets[j, 1]
+            _single_groups_nb(weights, counts, first)
+            rows = n_tgt
+            unit = True
     choice = _choose_nb(params, cand, base, pts[:rows], weights[:rows], first, counts, unit,
                         rules, work, end + 3 * reserved)  # fmt: skip
     _write_nb(choice, cand, state.destinations, out)

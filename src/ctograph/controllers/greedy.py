@@ -105,7 +105,7 @@ class GreedyPredictive(CompiledController):
 
     The parameters come in four groups, in this order: the horizon and how it
     is sampled (``horizon``, ``horizon_scale``, ``discount``, ``n_samples``,
-    ``max_paths``), the moves considered (``track``, ``pairs``,
+    ``max_paths``, ``max_expansions``), the moves considered (``track``, ``pairs``,
     ``max_moves``), how a move is scored (``travel``, ``commit``) and the
     optimisation (``local_sweeps``, ``swap_sweeps``, ``idle``). Settings whose
     alternatives measured no gain are constants of
@@ -129,6 +129,13 @@ class GreedyPredictive(CompiledController):
         Sample times in the horizon (each stands for a block of equal length).
     max_paths : int, default 16
         Predicted points kept per target and sample time (the most likely).
+    max_expansions : int, default -1
+        The prediction's expansion budget per target and sample time (docs/model.md
+        §6.8): after this many branchings each path is followed along its first
+        allowed turns to one point. -1: the default, 2 max(256, 8 max_paths) (512
+        at ``max_paths`` 16). The budget binds only where targets pass many
+        vertices within the horizon (dense graphs); a smaller one makes those plans
+        cheaper (docs/performance.md, the large world).
     track : bool, default True
         Tracking moves: follow a target (or a close pair) window by window,
         aiming at its predicted position at the end of each update window.
@@ -184,6 +191,12 @@ class GreedyPredictive(CompiledController):
             16,
             Interval(int, 1, 4096, why="scratch grows as samples x M x max_paths"),
             "predicted points per target and time, >= 1",
+        ),
+        "max_expansions": Param(
+            -1,
+            Interval(int, -1, 10_000_000, why="at most 10^7"),
+            "prediction expansions per target and time before paths go to one point, >= 0 "
+            "(-1: 2 max(256, 8 max_paths))",
         ),
         # the moves
         "track": Param(True, Boolean(), "tracking moves (follow a target or a pair)"),
@@ -260,6 +273,7 @@ class GreedyPredictive(CompiledController):
             weights=weights,
             window_blocks=window_blocks,
             max_paths=int(p["max_paths"]),
+            max_expansions=int(p["max_expansions"]),
             track=bool(p["track"]),
             pairs=bool(p["pairs"]),
             max_moves=int(p["max_moves"]),
@@ -284,6 +298,8 @@ def collect_points_np(params, targets, graph, rules, pts, ax, ay, traffic):
     m = targets.prev.shape[0]
     max_paths = params.max_paths
     limits = default_limits(max_paths)
+    if params.max_expansions >= 0:
+        limits = limits._replace(max_expansions=params.max_expansions)
     rank = np.tile(np.arange(max_paths), m)
     target = np.repeat(np.arange(m), max_paths)
     n = 0

@@ -128,8 +128,11 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
 def _keyer(scenario: Scenario, controller: ControllerSpec):
     """``seed -> run_key(scenario, controller, seed)``, hashing the common prefix once."""
     params = dict(controller.params)
-    if params.get("predictor") == "uniform":  # added after 0.2: stored keys stay what they were
+    # parameters added later, at their default: stored keys stay what they were
+    if params.get("predictor") == "uniform":  # added after 0.2
         del params["predictor"]
+    if params.get("max_expansions") == -1:  # added after 0.2 (greedy-predictive)
+        del params["max_expansions"]
     d = {**scenario.identity(), "algorithm": controller.name, "params": params}
     if scenario.target_motion == "sumo":  # SUMO's own models change between its versions
         from ctograph.sumo import sumo_version
