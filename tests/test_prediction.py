@@ -574,3 +574,41 @@ def test_kernels_and_twins_have_the_same_signatures():
         n = code.co_argcount
         assert n == twin_code.co_argcount
         assert code.co_varnames[:n] == twin_code.co_varnames[:n]
+
+
+# ------------------------------------------------------- the frontier's min-max heap
+_HEAP_OP = st.tuples(st.sampled_from(["push", "push", "push", "best", "worst"]), st.integers(0, 5))
+
+
+@settings(max_examples=100, deadline=None)
+@given(ops=st.lists(_HEAP_OP, min_size=200, max_size=600))
+def test_frontier_heap_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(ops):
+    """Paths rank by probability descending, then creation number ascending; many ties.
+
+    Mostly additions, so that the heap grows deep enough (five levels and more) for
+    an entry to move past a level of the other kind on its way down.
+    """
+    from ctograph._kernels import prediction as kp
+
+    cap = len(ops)
+    heap = np.empty(cap, dtype=np.int64)
+    prob = np.empty(cap)
+    seq = np.empty(cap, dtype=np.int64)
+    size, made, reference = 0, 0, []
+    for op, level in ops:
+        if op == "push" or size == 0:
+            prob[made], seq[made] = 0.5**level, made  # probabilities tie often
+            kp._push(heap, size, made, prob, seq)
+            size += 1
+            reference.append(made)
+            made += 1
+        else:
+            at = kp._best_at(heap, size, prob, seq) if op == "best" else 0
+            node = kp._take(heap, size, at, prob, seq)
+            size -= 1
+            reference.sort(key=lambda n: (-prob[n], seq[n]))
+            assert node == (reference.pop(0) if op == "best" else reference.pop())
+        if size:
+            ranked = sorted(reference, key=lambda n: (-prob[n], seq[n]))
+            assert heap[kp._best_at(heap, size, prob, seq)] == ranked[0]
+            assert heap[0] == ranked[-1]

@@ -230,68 +230,104 @@ def _before(prob_a, seq_a, prob_b, seq_b):
     return prob_a > prob_b or (prob_a == prob_b and seq_a < seq_b)
 
 
+# The frontier is a min-max heap of node slots (Atkinson et al., 1986) under the rank
+# order of _before: on even levels (the root's) each node ranks after every node below it,
+# on odd levels before. The last-ranked path is the root, the best one of the root's
+# children; both are taken out in O(log F), and a path is added in O(log F). The rank is
+# a strict total order (creation numbers are unique), so which path is taken out first or
+# discarded is the same whatever the heap's layout.
+
+
 @jit
-def _first(a, b, prob, seq, best_first):
-    """Whether node a belongs above node b: in the best-first heap, or in the worst-first one."""
-    if best_first:
+def _outranks(a, b, prob, seq, best_level):
+    """Whether node a belongs above node b on a level: ranks before it on a best (odd)
+    level, after it on a worst (even) level."""
+    if best_level:
         return _before(prob[a], seq[a], prob[b], seq[b])
     return _before(prob[b], seq[b], prob[a], seq[a])
 
 
 @jit
-def _sift_up(heap, where, i, prob, seq, best_first):
-    node = heap[i]
-    while i > 0:
-        parent = (i - 1) >> 1
-        other = heap[parent]
-        if not _first(node, other, prob, seq, best_first):
-            break
-        heap[i] = other
-        where[other] = i
-        i = parent
-    heap[i] = node
-    where[node] = i
+def _best_level(i):
+    """Whether heap index i is on an odd (best-first) level."""
+    level = 0
+    i += 1
+    while i > 1:
+        i >>= 1
+        level += 1
+    return level % 2 == 1
 
 
 @jit
-def _sift_down(heap, where, size, i, prob, seq, best_first):
+def _push(heap, size, node, prob, seq):
+    """Add ``node`` to a min-max heap of ``size`` entries (the caller then increments size)."""
+    i = size
+    if i > 0:
+        best = _best_level(i)
+        parent = (i - 1) >> 1
+        if _outranks(node, heap[parent], prob, seq, not best):
+            heap[i] = heap[parent]
+            i = parent
+            best = not best
+        while i > 2:  # up the levels of its own kind
+            grand = (((i - 1) >> 1) - 1) >> 1
+            if not _outranks(node, heap[grand], prob, seq, best):
+                break
+            heap[i] = heap[grand]
+            i = grand
+    heap[i] = node
+
+
+@jit
+def _trickle_down(heap, size, i, prob, seq):
+    """Restore the heap below index i after ``heap[i]`` was replaced."""
+    best = _best_level(i)
     node = heap[i]
     while True:
         child = 2 * i + 1
         if child >= size:
             break
-        if child + 1 < size and _first(heap[child + 1], heap[child], prob, seq, best_first):
-            child += 1
-        other = heap[child]
-        if not _first(other, node, prob, seq, best_first):
+        m = child  # the entry that belongs highest among the children and grandchildren
+        if child + 1 < size and _outranks(heap[child + 1], heap[m], prob, seq, best):
+            m = child + 1
+        grand = 2 * child + 1
+        for k in range(grand, min(grand + 4, size)):
+            if _outranks(heap[k], heap[m], prob, seq, best):
+                m = k
+        if not _outranks(heap[m], node, prob, seq, best):
             break
-        heap[i] = other
-        where[other] = i
-        i = child
+        heap[i] = heap[m]
+        i = m
+        if m < grand:  # a child: one level down, nothing below it can belong above node
+            break
+        parent = (m - 1) >> 1  # a grandchild: node may belong above m's parent (other kind)
+        if _outranks(node, heap[parent], prob, seq, not best):
+            other = heap[parent]
+            heap[parent] = node
+            node = other
     heap[i] = node
-    where[node] = i
 
 
 @jit
-def _heap_remove(heap, where, size, node, prob, seq, best_first):
-    """Take ``node`` out of a heap of ``size`` entries (the caller then decrements size)."""
-    i = where[node]
-    last = heap[size - 1]
-    if last != node:
-        heap[i] = last
-        where[last] = i
-        _sift_up(heap, where, i, prob, seq, best_first)
-        _sift_down(heap, where, size - 1, where[last], prob, seq, best_first)
+def _best_at(heap, size, prob, seq):
+    """Index of the best-ranked node of a non-empty min-max heap."""
+    if size == 1:
+        return 0
+    if size > 2 and _before(prob[heap[2]], seq[heap[2]], prob[heap[1]], seq[heap[1]]):
+        return 2
+    return 1
 
 
 @jit
-def _heapify(nodes, heap, where, size, prob, seq):
-    """Build the worst-first heap of the ``size`` nodes listed in ``nodes``."""
-    for i in range(size):
-        heap[i] = nodes[i]
-        where[nodes[i]] = i
-    for i in range(size // 2 - 1, -1, -1):
-        _sift_down(heap, where, size, i, prob, seq, False)
+def _take(heap, size, i, prob, seq):
+    """Take out the node at index i (the root or the best), returning it; the caller then
+    decrements size."""
+    node = heap[i]
+    last = size - 1
+    if i < last:
+        heap[i] = heap[last]
+        _trickle_down(heap, last, i, prob, seq)
+    return node
 
 
 @jit
@@ -407,16 +443,12 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     out_offset = out.offset
     out_mass = out.mass
     out_exact = out.exact
-    # The frontier: node slots holding partial paths (the n_* fields), a best-first heap
-    # of them (``best``, positions ``at_best``) and, from the first time the frontier is
-    # full, a worst-first heap of the same nodes (``worst``, ``at_worst``), so that both
-    # the path to expand and the one to discard are found in O(log max_frontier).
-    # ``free`` lists released slots. Workspace is allocated once, reused per target.
+    # The frontier: node slots holding partial paths (the n_* fields) in a min-max heap
+    # (``heap``), so that both the path to expand and the one to discard are found in
+    # O(log max_frontier). ``free`` lists released slots. Workspace is allocated once,
+    # reused per target.
     n_targets = prev.shape[0]
-    best = np.empty(max_frontier, dtype=np.int64)
-    worst = np.empty(max_frontier, dtype=np.int64)
-    at_best = np.empty(max_frontier, dtype=np.int64)
-    at_worst = np.empty(max_frontier, dtype=np.int64)
+    heap = np.empty(max_frontier, dtype=np.int64)
     free = np.empty(max_frontier, dtype=np.int64)
     n_prev = np.empty(max_frontier, dtype=np.int64)
     n_next = np.empty(max_frontier, dtype=np.int64)
@@ -448,10 +480,8 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         n_pace[0] = 1.0
         if timed:
             n_pace[0] = pace_of(kind, traffic, slot_of_nb(graph, prev[j], nxt[j], length[j]))
-        best[0] = 0
-        at_best[0] = 0
+        heap[0] = 0
         size = 1
-        dual = False  # whether the worst-first heap is kept (from the first time it is full)
         fresh = 1  # node slots 0 .. fresh - 1 have been used; free[:n_free] were released
         n_free = 0
         seq = 1
@@ -460,10 +490,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         discarded = False
         worst_discarded = 0.0
         while size > 0 and count < max_paths:
-            node = best[0]
-            _heap_remove(best, at_best, size, node, n_prob, n_seq, True)
-            if dual:
-                _heap_remove(worst, at_worst, size, node, n_prob, n_seq, False)
+            node = _take(heap, size, _best_at(heap, size, n_prob, n_seq), n_prob, n_seq)
             size -= 1
             free[n_free] = node
             n_free += 1
@@ -534,18 +561,14 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                         continue
                     pc = p * q[slot - start]
                 if size == max_frontier:  # full: discard the newcomer or the last-ranked path
-                    if not dual:
-                        _heapify(best, worst, at_worst, size, n_prob, n_seq)
-                        dual = True
-                    last = worst[0]
+                    last = heap[0]
                     discarded = True
                     if not _before(pc, seq, n_prob[last], n_seq[last]):
                         worst_discarded = max(worst_discarded, pc)
                         seq += 1
                         continue
                     worst_discarded = max(worst_discarded, n_prob[last])
-                    _heap_remove(best, at_best, size, last, n_prob, n_seq, True)
-                    _heap_remove(worst, at_worst, size, last, n_prob, n_seq, False)
+                    _take(heap, size, 0, n_prob, n_seq)
                     size -= 1
                     free[n_free] = last
                     n_free += 1
@@ -565,11 +588,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                 n_goal[child] = child_goal
                 n_pace[child] = pace_of(kind, traffic, slot) if timed else 1.0
                 seq += 1
-                best[size] = child
-                _sift_up(best, at_best, size, n_prob, n_seq, True)
-                if dual:
-                    worst[size] = child
-                    _sift_up(worst, at_worst, size, n_prob, n_seq, False)
+                _push(heap, size, child, n_prob, n_seq)
                 size += 1
         if expansions >= max_expansions:  # walked leaves may be out of order
             _sort_points(base, count, out)
@@ -577,7 +596,9 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         for i in range(count):
             mass += out_prob[base + i]
         # the most likely partial path not followed to its end, discarded or still waiting
-        bound = max(worst_discarded, n_prob[best[0]]) if size > 0 else worst_discarded
+        bound = worst_discarded
+        if size > 0:
+            bound = max(bound, n_prob[heap[_best_at(heap, size, n_prob, n_seq)]])
         left_out = discarded or size > 0
         exact = not left_out or (count == max_paths and bound <= out_prob[base + count - 1])
         if left_out:  # renormalise the kept probabilities
