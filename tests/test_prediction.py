@@ -577,7 +577,9 @@ def test_kernels_and_twins_have_the_same_signatures():
 
 
 # ------------------------------------------------------- the frontier's min-max heap
-_HEAP_OP = st.tuples(st.sampled_from(["push", "push", "push", "best", "worst"]), st.integers(0, 5))
+_HEAP_OP = st.tuples(
+    st.sampled_from(["push", "push", "push", "best", "worst", "replace"]), st.integers(0, 5)
+)
 
 
 @settings(max_examples=100, deadline=None)
@@ -586,7 +588,9 @@ def test_frontier_heap_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(
     """Paths rank by probability descending, then creation number ascending; many ties.
 
     Mostly additions, so that the heap grows deep enough (five levels and more) for
-    an entry to move past a level of the other kind on its way down.
+    an entry to move past a level of the other kind on its way down. ``replace`` is
+    what a full frontier does with a child that outranks its last-ranked path: the
+    child takes the root's place, then the heap is restored from the root down.
     """
     from ctograph._kernels import prediction as kp
 
@@ -595,20 +599,26 @@ def test_frontier_heap_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(
     prob = np.empty(cap)
     seq = np.empty(cap, dtype=np.int64)
     size, made, reference = 0, 0, []
+    rank = lambda n: (-prob[n], seq[n])  # noqa: E731
     for op, level in ops:
-        if op == "push" or size == 0:
+        if op in ("push", "replace") or size == 0:
             prob[made], seq[made] = 0.5**level, made  # probabilities tie often
-            kp._push(heap, size, made, prob, seq)
-            size += 1
+            if op == "replace" and size and rank(made) < rank(heap[0]):
+                reference.remove(heap[0])
+                heap[0] = made
+                kp._trickle_down(heap, size, 0, prob, seq)
+            else:
+                kp._push(heap, size, made, prob, seq)
+                size += 1
             reference.append(made)
             made += 1
         else:
             at = kp._best_at(heap, size, prob, seq) if op == "best" else 0
             node = kp._take(heap, size, at, prob, seq)
             size -= 1
-            reference.sort(key=lambda n: (-prob[n], seq[n]))
+            reference.sort(key=rank)
             assert node == (reference.pop(0) if op == "best" else reference.pop())
         if size:
-            ranked = sorted(reference, key=lambda n: (-prob[n], seq[n]))
+            ranked = sorted(reference, key=rank)
             assert heap[kp._best_at(heap, size, prob, seq)] == ranked[0]
             assert heap[0] == ranked[-1]

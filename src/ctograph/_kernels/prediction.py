@@ -568,16 +568,16 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                         seq += 1
                         continue
                     worst_discarded = max(worst_discarded, n_prob[last])
-                    _take(heap, size, 0, n_prob, n_seq)
-                    size -= 1
-                    free[n_free] = last
-                    n_free += 1
-                if n_free > 0:
+                    child = last  # the child takes the discarded path's slot and heap place
+                    replace = True
+                elif n_free > 0:
                     n_free -= 1
                     child = free[n_free]
+                    replace = False
                 else:
                     child = fresh
                     fresh += 1
+                    replace = False
                 n_prev[child] = v
                 n_next[child] = w
                 n_len[child] = lengths[slot]
@@ -588,8 +588,11 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                 n_goal[child] = child_goal
                 n_pace[child] = pace_of(kind, traffic, slot) if timed else 1.0
                 seq += 1
-                _push(heap, size, child, n_prob, n_seq)
-                size += 1
+                if replace:  # one pass down from the root instead of a removal and an addition
+                    _trickle_down(heap, size, 0, n_prob, n_seq)
+                else:
+                    _push(heap, size, child, n_prob, n_seq)
+                    size += 1
         if expansions >= max_expansions:  # walked leaves may be out of order
             _sort_points(base, count, out)
         mass = 0.0
