@@ -161,12 +161,14 @@ def world_parts(n_vertices: int, seed: int = 0) -> dict:
 def large_point(seed: int = 0) -> dict:
     """``greedy-predictive`` on the :data:`LARGE` world: CPU time of its first plans.
 
-    Runs of 1 step (one plan, at step 0) and of ``4 period + 1`` steps (five
-    plans) on the same prebuilt world; the first plan's cost is the first
+    After a one-step run of the base configuration (so that compiling is not
+    timed), runs of 1 step (one plan, at step 0) and of ``4 period + 1`` steps
+    (five plans) on the same prebuilt world; the first plan's cost is the first
     run's, each later plan's the mean of their difference over 4 plans (with
     ``4 period`` steps of simulation, negligible beside it).
     """
     s = Scenario().replace(**LARGE)
+    simulate(Scenario(n_steps=1), "greedy-predictive", seed=seed)  # compiled before timing
     w, build_s, _ = _common.cpu_seconds(World.build, s, seed)
     out = {**LARGE, "seed": seed, "world_build_s": build_s, "runs": []}
     for steps in (1, LATER_PLANS * s.period + 1):
