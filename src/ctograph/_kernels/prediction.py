@@ -313,7 +313,7 @@ def _best_at(heap, size, prob, seq):
     """Index of the best-ranked node of a non-empty min-max heap."""
     if size == 1:
         return 0
-    if size > 2 and _before(prob[heap[2]], seq[heap[2]], prob[heap[1]], seq[heap[1]]):
+    if size > 2 and _outranks(heap[2], heap[1], prob, seq, True):
         return 2
     return 1
 

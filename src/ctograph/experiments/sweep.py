@@ -125,14 +125,16 @@ def run_key(scenario: Scenario, controller: ControllerSpec, seed: int) -> str:
     return _keyer(scenario, controller)(seed)
 
 
+#: Controller parameters added after 0.2, with their defaults: a run at the default leaves
+#: them out of its key, so that the keys stored before they existed stay what they were.
+_ADDED_LATER = {"predictor": "uniform", "max_expansions": -1}
+
+
 def _keyer(scenario: Scenario, controller: ControllerSpec):
     """``seed -> run_key(scenario, controller, seed)``, hashing the common prefix once."""
-    params = dict(controller.params)
-    # parameters added later, at their default: stored keys stay what they were
-    if params.get("predictor") == "uniform":  # added after 0.2
-        del params["predictor"]
-    if params.get("max_expansions") == -1:  # added after 0.2 (greedy-predictive)
-        del params["max_expansions"]
+    params = {
+        k: v for k, v in controller.params.items() if k not in _ADDED_LATER or _ADDED_LATER[k] != v
+    }
     d = {**scenario.identity(), "algorithm": controller.name, "params": params}
     if scenario.target_motion == "sumo":  # SUMO's own models change between its versions
         from ctograph.sumo import sumo_version
