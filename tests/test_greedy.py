@@ -342,6 +342,51 @@ def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range,
     assert np.array_equal(count_nb[weighted], count_np[weighted])
 
 
+# ------------------------------------------------------------------ the greedy pass, exactly
+@settings(max_examples=120, deadline=None)
+@given(
+    st.integers(1, 10),
+    st.integers(1, 8),
+    st.integers(0, 120),
+    st.sampled_from([0.1, 0.4, 0.9]),
+    st.integers(0, 2**32 - 1),
+)
+def test_lazy_and_eager_greedy_choose_as_the_dense_twin(n_obs, width, n_points, density, seed):
+    """``greedy_lazy_nb`` (stale values in a heap) and ``greedy_eager_nb`` (every gain kept up
+    to date) choose the moves of the twin's full recount each round, ties to the lower
+    (observer, move) included; ``greedy_nb`` uses one or the other by size."""
+    rng = np.random.default_rng(seed)
+    ostart = [0]
+    considered = []
+    for k in range(n_obs):
+        cols = np.flatnonzero(rng.random(width) < 0.7)
+        considered.extend(k * width + cols)
+        ostart.append(len(considered))
+    considered = np.array(considered, dtype=np.int64)
+    ostart = np.array(ostart, dtype=np.int64)
+    cover = rng.random((considered.shape[0], n_points)) < density
+    if considered.shape[0] > 1:
+        cover[1] = cover[0]  # equal moves: the lower position wins
+    mstart = np.concatenate([[0], np.cumsum(cover.sum(axis=1))]).astype(np.int64)
+    mpts = np.flatnonzero(cover.ravel()) % max(n_points, 1)
+    pw = rng.choice([0, 1, 2, 64], n_points).astype(np.int64)
+    bonus = rng.choice([0, 0, 64], considered.shape[0]).astype(np.int64)
+    dense = np.zeros((n_obs * width, n_points), bool)
+    dense[considered] = cover
+    valid = np.zeros(n_obs * width, bool)
+    valid[considered] = True
+    dense_bonus = np.zeros(n_obs * width, np.int64)
+    dense_bonus[considered] = bonus
+    expected = greedy.greedy_np(dense, valid, dense_bonus, pw, n_obs, width)
+    for kernel in (kernels.greedy_lazy_nb, kernels.greedy_eager_nb, kernels.greedy_nb):
+        chosen = np.full(n_obs, 7, dtype=np.int64)
+        if kernel is kernels.greedy_lazy_nb:
+            kernel(mstart, mpts.astype(np.int64), bonus, pw, width, considered, chosen)
+        else:
+            kernel(mstart, mpts.astype(np.int64), bonus, pw, width, ostart, considered, chosen)
+        assert chosen.tolist() == expected.tolist(), kernel
+
+
 def test_kernel_matches_twin_with_many_goals():
     """Hundreds of goals: the nearest moves are found on a grid, the lists are compact."""
     scenario = Scenario(n_observers=6, n_targets=80, n_vertices=60, update_rate=0.5)

@@ -906,6 +906,14 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     return mstart, buf[:n], bonus, ostart, considered[:n_considered]
 
 
+#: :func:`greedy_nb` goes lazy from this many points per observer. Profiled
+#: (``profile_greedy.py --set``), the greedy pass lazy / eager: N 12-100, M 24 (about 30
+#: points an observer) 74 / 25 us to 1.07 / 0.20 ms; N 100, M 300 (54) 3.3 / 2.6 ms;
+#: N 12, M 300 (450) 0.14 / 0.23 ms; N 100, M 1,000, V 5,000 (960) 36 / 88 ms; N 20 there
+#: (4,800) 3.4 / 18 ms. Both choose the same moves: only the time depends on it.
+LAZY_POINTS_PER_OBSERVER = 256
+
+
 @jit
 def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
     """Greedy assignment of moves to observers on the expected coverage.
@@ -916,6 +924,30 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
     + 1]]`` (:func:`covers_nb`); ``chosen[k]`` receives its move column c (or
     -1: no move gains). Each round takes the best move of a not yet served
     observer, first in (observer, move) order among equals.
+
+    :func:`greedy_eager_nb` and :func:`greedy_lazy_nb` make the same choice;
+    the lazy one is used from ``LAZY_POINTS_PER_OBSERVER`` points per observer,
+    where each choice changes the gains of few moves.
+    """
+    n_obs = ostart.shape[0] - 1
+    if pw.shape[0] >= LAZY_POINTS_PER_OBSERVER * n_obs:
+        greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen)
+    else:
+        greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen)
+
+
+@jit
+def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
+    """:func:`greedy_nb` keeping every move's gain up to date.
+
+    A move's value is its marginal gain, plus its ``bonus`` if that gain is
+    positive. Observer k's moves are ``considered[ostart[k]:ostart[k + 1]]``
+    (``k * width + c``, c ascending), move i's points ``mpts[mstart[i]:mstart[i
+    + 1]]`` (:func:`covers_nb`); ``chosen[k]`` receives its move column c (or
+    -1: no move gains). Each round takes the best move of a not yet served
+    observer, first in (observer, move) order among equals. Each covered point
+    lowers the gain of every move that covers it (an index from points to moves),
+    so the work is O(cover list entries), and a round compares all moves left.
     """
     n_obs = ostart.shape[0] - 1
     n_points = pw.shape[0]
@@ -963,6 +995,62 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
             covered[p] = True
             for q in range(istart[p], istart[p + 1]):
                 gain[imoves[q]] -= pw[p]
+
+
+@jit
+def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
+    """:func:`greedy_nb` by lazy evaluation of the moves' values.
+
+    A move's value only falls as points get covered (a positive gain shrinks,
+    and the bonus goes when the gain reaches 0), so a value worked out in an
+    earlier round bounds the present one. The moves wait in a heap by that
+    bound, then by position in ``considered`` ((observer, move) order). The
+    top is worked out again unless its value is of this round; if it is, no
+    other move's bound, and so no other move's value, ranks above it, which
+    makes it the round's move. Moves of served observers and moves without
+    gain leave the heap as they reach the top.
+    """
+    n_points = pw.shape[0]
+    n_considered = considered.shape[0]
+    value = np.empty(n_considered, dtype=np.int64)
+    stamp = np.zeros(n_considered, dtype=np.int64)  # the number of moves chosen at its value
+    heap = np.empty(n_considered, dtype=np.int64)
+    size = 0
+    for i_move in range(n_considered):
+        g = 0
+        for i in range(mstart[i_move], mstart[i_move + 1]):
+            g += pw[mpts[i]]
+        if g > 0:
+            value[i_move] = g + bonus[i_move]
+            heap[size] = i_move
+            size += 1
+    for i in range(size // 2 - 1, -1, -1):
+        _sift_down_nb(heap, size, i, value)
+    covered = np.zeros(n_points, dtype=np.bool_)
+    chosen[:] = -1
+    n_chosen = 0
+    while size > 0:
+        top = heap[0]
+        k = considered[top] // width
+        if chosen[k] < 0 and stamp[top] != n_chosen:  # a bound: work the value out again
+            g = 0
+            for i in range(mstart[top], mstart[top + 1]):
+                p = mpts[i]
+                if not covered[p]:
+                    g += pw[p]
+            stamp[top] = n_chosen
+            if g > 0:
+                value[top] = g + bonus[top]
+                _sift_down_nb(heap, size, 0, value)
+                continue
+        elif chosen[k] < 0:  # its value of this round, above every other bound
+            chosen[k] = considered[top] - k * width
+            n_chosen += 1
+            for i in range(mstart[top], mstart[top + 1]):
+                covered[mpts[i]] = True
+        size -= 1  # chosen, of a served observer, or without gain: out of the heap
+        heap[0] = heap[size]
+        _sift_down_nb(heap, size, 0, value)
 
 
 @inline
@@ -1105,7 +1193,8 @@ def contributes_nb(mstart, mpts, pw, count, mv):
 
 @inline
 def _ranks_before(score, a, b):
-    """Whether candidate a comes before b in the seek heap: higher bound, then lower index."""
+    """Whether item a comes before b in a heap by ``score``: higher score, then lower index
+    (the seek's candidates, the lazy greedy's moves)."""
     return score[a] > score[b] or (score[a] == score[b] and a < b)
 
 
