@@ -310,18 +310,21 @@ def test_close_pairs_of_many_items_agree_with_brute_force_on_a_subset():
     st.integers(1, 8),
     st.sampled_from([1.0, 10.0, 30.0]),
     st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 20.0]),
 )
-def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range, seed):
-    """``seek_nb`` (bounds in a heap, uncovered points only) sends every idle observer where
-    the twin's full recount of every candidate does, ties to the lower index included."""
+def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range, seed, out):
+    """``seek_nb`` (bounds in a heap, uncovered points only, on a finer grid) sends every idle
+    observer where the twin's full recount of every candidate does, ties to the lower index
+    included; also with points and candidates up to ``out`` outside the 150 x 150 field
+    (clipped into the border cells)."""
     rng = np.random.default_rng(seed)
     n_blocks = 3
     pb = np.sort(rng.integers(0, n_blocks, n_points))
-    pts = kernels.Points(rng.uniform(0, 150, n_points).round(0),
-                         rng.uniform(0, 150, n_points).round(0),
+    pts = kernels.Points(rng.uniform(-out, 150 + out, n_points).round(0),
+                         rng.uniform(-out, 150 + out, n_points).round(0),
                          rng.choice([0, 1, 2, 64], n_points).astype(np.int64), pb,
                          np.zeros(n_points, np.int64), np.zeros(n_points, np.int64))  # fmt: skip
-    cand = rng.uniform(0, 150, (n_cand, 2)).round(0)
+    cand = rng.uniform(-out, 150 + out, (n_cand, 2)).round(0)
     if n_cand > 4 and n_points > 0:
         cand[1] = cand[0]  # equal candidates: the lower index wins
         cand[2] = pts.px[0], pts.py[0]

@@ -126,6 +126,11 @@ REACH = 0.0
 #: A move keeps to the current destination if it heads within this fraction of SR of it
 #: (0.25: -0.000 ± 0.001, 1 / 0; 1.0: -0.001 ± 0.001, 3 / 0).
 KEEP_RADIUS = 0.5
+#: The seek's grid of uncovered points is this many times finer a side than the cover
+#: lists' (cells of SR / 4): its candidates' bounds are closer to their values, and a
+#: lookup scans less beside the disk. Large world (N 100, M 1,000, V 5,000): 45,000 -> 29,000
+#: exact evaluations a plan (8: 26,000).
+SEEK_SUBCELLS = 4
 #: Steps the automatic horizon reaches beyond the next update (8: +0.000 ± 0.000, 0 / 0).
 LOOKAHEAD = 0
 #: How far into each update window a tracking move aims, fraction of P
@@ -1215,13 +1220,14 @@ def _sift_down_nb(heap, size, i, score):
 
 
 class Uncovered(NamedTuple):
-    """The points not yet covered, every block together, bucketed by the cells of a grid."""
+    """The points not yet covered, every block together, bucketed by the cells of a grid
+    ``SEEK_SUBCELLS`` times finer than the cover lists' (:func:`uncovered_nb`)."""
 
     cell: float  #: cell side, field units
     nx: int  #: cells along x
     ny: int  #: cells along y
     start: np.ndarray  #: (nx * ny + 1,) int64, bucket offsets
-    point: np.ndarray  #: (U,) int64, point indices, bucket after bucket (ascending in each)
+    point: np.ndarray  #: (U,) int64, point indices, bucket after bucket
     x: np.ndarray  #: (U,) float64, their x, field units
     y: np.ndarray  #: (U,) float64, their y, field units
     w: np.ndarray  #: (U,) int64, their weights
@@ -1229,52 +1235,64 @@ class Uncovered(NamedTuple):
 
 @jit
 def uncovered_nb(grid, pts, count):
-    """The points with ``count == 0`` and positive weight, on the cells of ``grid`` (blocks
-    merged: a seeker's value counts a point at any block)."""
-    nx = grid.nx
-    ny = grid.ny
-    n_cells = nx * ny
-    n_blocks = (grid.start.shape[0] - 1) // n_cells
-    start = np.zeros(n_cells + 1, dtype=np.int64)
-    pw = pts.pw
-    for b in range(n_blocks):
-        for cell in range(n_cells):
-            for i in range(grid.start[b * n_cells + cell], grid.start[b * n_cells + cell + 1]):
-                p = grid.order[i]
-                if count[p] == 0 and pw[p] > 0:
-                    start[cell + 1] += 1
-    for cell in range(n_cells):
-        start[cell + 1] += start[cell]
-    n = start[n_cells]
+    """The points with ``count == 0`` and positive weight (blocks merged: a seeker's value
+    counts a point at any block), on cells ``SEEK_SUBCELLS`` times finer than ``grid``'s."""
+    cell = grid.cell / SEEK_SUBCELLS
+    nx = grid.nx * SEEK_SUBCELLS
+    ny = grid.ny * SEEK_SUBCELLS
+    n_sorted = grid.order.shape[0]
+    keys = np.full(n_sorted, -1, dtype=np.int64)
+    for i in range(n_sorted):
+        p = grid.order[i]
+        if count[p] == 0 and pts.pw[p] > 0:
+            cx = min(max(np.int64(math.floor(grid.x[i] / cell)), 0), nx - 1)
+            cy = min(max(np.int64(math.floor(grid.y[i] / cell)), 0), ny - 1)
+            keys[i] = cy * nx + cx
+    start, order = bucket_nb(keys, nx * ny)
+    n = order.shape[0]
     point = np.empty(n, dtype=np.int64)
     x = np.empty(n)
     y = np.empty(n)
     w = np.empty(n, dtype=np.int64)
-    fill = start[:-1].copy()
-    for b in range(n_blocks):
-        for cell in range(n_cells):
-            for i in range(grid.start[b * n_cells + cell], grid.start[b * n_cells + cell + 1]):
-                p = grid.order[i]
-                if count[p] == 0 and pw[p] > 0:
-                    j = fill[cell]
-                    point[j] = p
-                    x[j] = grid.x[i]
-                    y[j] = grid.y[i]
-                    w[j] = pw[p]
-                    fill[cell] += 1
-    return Uncovered(grid.cell, nx, ny, start, point, x, y, w)
+    for j in range(n):
+        i = order[j]
+        point[j] = grid.order[i]
+        x[j] = grid.x[i]
+        y[j] = grid.y[i]
+        w[j] = pts.pw[point[j]]
+    return Uncovered(cell, nx, ny, start, point, x, y, w)
+
+
+@inline
+def _row_reach(y, row, span, cell, n_rows):
+    """How far along x a disk of radius ``span`` at height y reaches within cell row
+    ``row`` (the border rows reach out of the field, as their points are clipped into
+    them); -1 if it does not meet the row."""
+    dy = 0.0
+    if row > 0 and y < row * cell:
+        dy = row * cell - y
+    elif row < n_rows - 1 and y > (row + 1) * cell:
+        dy = y - (row + 1) * cell
+    half = span * span - dy * dy
+    if half < 0.0:
+        return -1.0
+    return math.sqrt(half)
 
 
 @jit
 def uncovered_near_nb(x, y, free, count, r2, cover):
     """Weight of the points of ``free`` with ``count == 0`` within SR of (x, y); with
-    ``cover``, those points get ``count = 1``."""
+    ``cover``, those points get ``count = 1``. Each row of cells is scanned only where
+    the disk meets it."""
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
     nx = free.nx
-    x0, x1 = span_nb(x, span, free.cell, nx)
     y0, y1 = span_nb(y, span, free.cell, free.ny)
     v = 0
     for yy in range(y0, y1 + 1):
+        reach = _row_reach(y, yy, span, free.cell, free.ny)
+        if reach < 0.0:
+            continue
+        x0, x1 = span_nb(x, reach, free.cell, nx)
         for i in range(free.start[yy * nx + x0], free.start[yy * nx + x1 + 1]):
             p = free.point[i]
             if count[p] != 0:
@@ -1339,19 +1357,26 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
     free = uncovered_nb(grid, pts, count)
     nx = free.nx
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    # upper bounds: the uncovered weight of the cells each candidate's lookup scans
-    cell_weight = np.zeros(nx * free.ny, dtype=np.int64)
-    for cell in range(nx * free.ny):
-        for i in range(free.start[cell], free.start[cell + 1]):
-            cell_weight[cell] += free.w[i]
+    ny = free.ny
+    # upper bounds: the uncovered weight of the cells each candidate's lookup scans (the
+    # same rows and ranges as uncovered_near_nb), by sums along each row of cells
+    row_sum = np.zeros(ny * (nx + 1), dtype=np.int64)
+    for yy in range(ny):
+        for xx in range(nx):
+            weight = 0
+            for i in range(free.start[yy * nx + xx], free.start[yy * nx + xx + 1]):
+                weight += free.w[i]
+            row_sum[yy * (nx + 1) + xx + 1] = row_sum[yy * (nx + 1) + xx] + weight
     bound = np.zeros(n_cand, dtype=np.int64)
     for c in range(n_cand):
-        x0, x1 = span_nb(cx[c], span, free.cell, nx)
-        y0, y1 = span_nb(cy[c], span, free.cell, free.ny)
+        y0, y1 = span_nb(cy[c], span, free.cell, ny)
         v = 0
         for yy in range(y0, y1 + 1):
-            for xx in range(x0, x1 + 1):
-                v += cell_weight[yy * nx + xx]
+            reach = _row_reach(cy[c], yy, span, free.cell, ny)
+            if reach < 0.0:
+                continue
+            x0, x1 = span_nb(cx[c], reach, free.cell, nx)
+            v += row_sum[yy * (nx + 1) + x1 + 1] - row_sum[yy * (nx + 1) + x0]
         bound[c] = v
     distance = np.empty(n_cand)
     bound_score = np.empty(n_cand)
