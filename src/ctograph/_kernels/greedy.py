@@ -943,17 +943,9 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
 
 @jit
 def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
-    """:func:`greedy_nb` keeping every move's gain up to date.
-
-    A move's value is its marginal gain, plus its ``bonus`` if that gain is
-    positive. Observer k's moves are ``considered[ostart[k]:ostart[k + 1]]``
-    (``k * width + c``, c ascending), move i's points ``mpts[mstart[i]:mstart[i
-    + 1]]`` (:func:`covers_nb`); ``chosen[k]`` receives its move column c (or
-    -1: no move gains). Each round takes the best move of a not yet served
-    observer, first in (observer, move) order among equals. Each covered point
-    lowers the gain of every move that covers it (an index from points to moves),
-    so the work is O(cover list entries), and a round compares all moves left.
-    """
+    """:func:`greedy_nb` (same arguments) keeping every move's gain up to date: each
+    covered point lowers the gain of every move that covers it (an index from points to
+    moves), so the work is O(cover list entries), and a round compares all moves left."""
     n_obs = ostart.shape[0] - 1
     n_points = pw.shape[0]
     n_considered = considered.shape[0]
