@@ -1010,7 +1010,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
     n_points = pw.shape[0]
     n_considered = considered.shape[0]
     value = np.empty(n_considered, dtype=np.int64)
-    stamp = np.zeros(n_considered, dtype=np.int64)  # the number of moves chosen at its value
+    stamp = np.zeros(n_considered, dtype=np.int64)  # moves chosen when its value was worked out
     heap = np.empty(n_considered, dtype=np.int64)
     size = 0
     for i_move in range(n_considered):
@@ -1256,10 +1256,11 @@ def uncovered_nb(grid, pts, count):
 
 
 @inline
-def _row_reach(y, row, span, cell, n_rows):
-    """How far along x a disk of radius ``span`` at height y reaches within cell row
-    ``row`` (the border rows reach out of the field, as their points are clipped into
-    them); -1 if it does not meet the row."""
+def _row_cells(x, y, row, span, cell, nx, n_rows):
+    """The cells ``x0 .. x1`` of cell row ``row`` that a disk of radius ``span`` at (x, y)
+    meets (the border rows and columns reach out of the field, as their points are
+    clipped into them), and whether it meets the row at all. The seek's bounds and its
+    lookups take the same cells, so that a bound covers its lookup."""
     dy = 0.0
     if row > 0 and y < row * cell:
         dy = row * cell - y
@@ -1267,8 +1268,9 @@ def _row_reach(y, row, span, cell, n_rows):
         dy = y - (row + 1) * cell
     half = span * span - dy * dy
     if half < 0.0:
-        return -1.0
-    return math.sqrt(half)
+        return 0, -1, False
+    x0, x1 = span_nb(x, math.sqrt(half), cell, nx)
+    return x0, x1, True
 
 
 @jit
@@ -1281,10 +1283,9 @@ def uncovered_near_nb(x, y, free, count, r2, cover):
     y0, y1 = span_nb(y, span, free.cell, free.ny)
     v = 0
     for yy in range(y0, y1 + 1):
-        reach = _row_reach(y, yy, span, free.cell, free.ny)
-        if reach < 0.0:
+        x0, x1, meets = _row_cells(x, y, yy, span, free.cell, nx, free.ny)
+        if not meets:
             continue
-        x0, x1 = span_nb(x, reach, free.cell, nx)
         for i in range(free.start[yy * nx + x0], free.start[yy * nx + x1 + 1]):
             p = free.point[i]
             if count[p] != 0:
@@ -1364,11 +1365,9 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
         y0, y1 = span_nb(cy[c], span, free.cell, ny)
         v = 0
         for yy in range(y0, y1 + 1):
-            reach = _row_reach(cy[c], yy, span, free.cell, ny)
-            if reach < 0.0:
-                continue
-            x0, x1 = span_nb(cx[c], reach, free.cell, nx)
-            v += row_sum[yy * (nx + 1) + x1 + 1] - row_sum[yy * (nx + 1) + x0]
+            x0, x1, meets = _row_cells(cx[c], cy[c], yy, span, free.cell, nx, ny)
+            if meets:
+                v += row_sum[yy * (nx + 1) + x1 + 1] - row_sum[yy * (nx + 1) + x0]
         bound[c] = v
     distance = np.empty(n_cand)
     bound_score = np.empty(n_cand)
