@@ -13,6 +13,13 @@ out, otherwise it passes its vertex and creates one child per choice, in CSR
 neighbour order. A child is never more likely than its parent, so leaves come
 out in non-increasing probability, and the search stops after ``max_paths``.
 
+Two common cases skip the frontier and write what the search would: a target
+that ends on its own edge (one point of probability 1), and, under uniform
+turns, one whose every turn at its next vertex ends on the next edge (the
+root's children in CSR order, as likely as each other, so taken out in the
+order they were created). On the base world these are 74 % and 21 % of the
+searches of a ``greedy-predictive`` plan.
+
 Two caps keep the work bounded however many leaves there are (the count grows
 exponentially with the number of vertices passed):
 
@@ -377,6 +384,64 @@ def _sort_points(base, count, out):
 
 
 @jit
+def _one_turn_nb(graph, targets, j, distance, u_turns, limits, out):
+    """Under uniform turns, target j's points if it passes one vertex and every turn there
+    ends on its next edge, and there are at most ``max_paths`` turns and room for them all
+    in the frontier; then returns their number, else 0 and writes nothing.
+
+    They are what the search gives: the root's children, in CSR order (equally likely, so
+    taken out in the order they were created), none discarded, none renormalised.
+    """
+    indptr = graph.indptr
+    indices = graph.indices
+    lengths = graph.lengths
+    u = targets.prev[j]
+    v = targets.next[j]
+    remaining = distance - (targets.length[j] - targets.offset[j]) / 1.0
+    start = indptr[v]
+    degree = indptr[v + 1] - start
+    any_turn = u_turns or degree == 1
+    choices = degree if any_turn else degree - 1
+    if choices > limits.max_paths or choices > limits.max_frontier:
+        return 0
+    for slot in range(start, start + degree):
+        if (any_turn or indices[slot] != u) and 0.0 + remaining * 1.0 >= lengths[slot]:
+            return 0
+    p = 1.0 / choices
+    base = j * limits.max_paths
+    count = 0
+    mass = 0.0
+    for slot in range(start, start + degree):
+        w = indices[slot]
+        if not any_turn and w == u:
+            continue
+        _write_point(
+            graph.xy, v, w, lengths[slot], 0.0 + remaining * 1.0, p, base + count, out.xy,
+            out.prob, out.prev, out.next, out.offset,
+        )  # fmt: skip
+        count += 1
+    for i in range(count):
+        mass += out.prob[base + i]
+    out.count[j] = count
+    out.mass[j] = mass
+    out.exact[j] = True
+    return count
+
+
+@jit
+def _pad(out, lo, hi):
+    """Fill rows ``lo .. hi`` of ``out`` as unused: ``prob = 0``, ``xy = offset = nan``,
+    ``prev = next = -1``."""
+    for k in range(lo, hi):
+        out.xy[k, 0] = np.nan
+        out.xy[k, 1] = np.nan
+        out.prob[k] = 0.0
+        out.prev[k] = -1
+        out.next[k] = -1
+        out.offset[k] = np.nan
+
+
+@jit
 def predict_states_nb(graph, targets, distance, u_turns, limits, out):
     """Predicted points under uniform turns: :func:`predict_turns_nb` with ``UNIFORM``."""
     predict_turns_nb(graph, targets, distance, u_turns, limits, out, UNIFORM, no_traffic_nb(), 0)
@@ -480,6 +545,23 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         n_pace[0] = 1.0
         if timed:
             n_pace[0] = pace_of(kind, traffic, slot_of_nb(graph, prev[j], nxt[j], length[j]))
+        if not offset[j] + distance * n_pace[0] >= length[j]:
+            # it ends on its own edge: one leaf of probability 1, nothing left out (what the
+            # search below gives, without its frontier; most targets at short distances)
+            _write_point(
+                xy, prev[j], nxt[j], length[j], offset[j] + distance * n_pace[0], 1.0, base,
+                out_xy, out_prob, out_prev, out_next, out_offset,
+            )  # fmt: skip
+            out_count[j] = 1
+            out_mass[j] = 1.0
+            out_exact[j] = True
+            _pad(out, base + 1, base + max_paths)
+            continue
+        if kind == UNIFORM and not timed and max_expansions >= 1:
+            count = _one_turn_nb(graph, targets, j, distance, u_turns, limits, out)
+            if count > 0:
+                _pad(out, base + count, base + max_paths)
+                continue
         heap[0] = 0
         size = 1
         fresh = 1  # node slots 0 .. fresh - 1 have been used; free[:n_free] were released
@@ -614,13 +696,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         out_count[j] = count
         out_mass[j] = mass
         out_exact[j] = exact
-        for k in range(base + count, base + max_paths):  # padding
-            out_xy[k, 0] = np.nan
-            out_xy[k, 1] = np.nan
-            out_prob[k] = 0.0
-            out_prev[k] = -1
-            out_next[k] = -1
-            out_offset[k] = np.nan
+        _pad(out, base + count, base + max_paths)
 
 
 @jit
