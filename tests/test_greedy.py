@@ -345,6 +345,55 @@ def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range,
     assert np.array_equal(count_nb[weighted], count_np[weighted])
 
 
+# ------------------------------------------------------------------ cover lists, exactly
+@settings(max_examples=80, deadline=None)
+@given(
+    st.integers(0, 300),
+    st.integers(1, 6),
+    st.sampled_from([1.0, 10.0, 15.0, 40.0]),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 20.0]),
+)
+def test_cover_lists_hold_exactly_the_points_within_range(n_points, n_obs, sensor_range, seed, out):
+    """``covers_nb``'s grid lookups find, for the stay and keep moves, exactly the points of
+    each block within SR of where the observer is, each once, block after block; also for
+    observers on cell boundaries (multiples of the cell side: the lookup then spans four
+    rows of cells, the general loop) and with points up to ``out`` outside the field."""
+    rng = np.random.default_rng(seed)
+    scenario = Scenario(sensor_range=sensor_range)
+    p = GreedyPredictive().params_record(scenario)
+    n_blocks = p.steps.shape[0]
+    cell = kernels.grid_shape_nb(150.0, 150.0, sensor_range)[0]
+    observers = rng.uniform(0, 150, (n_obs, 2))
+    on_boundary = rng.random(n_obs) < 0.5
+    cells = rng.integers(1, max(2, int(150 / cell)), (n_obs, 2))
+    observers[on_boundary] = cells[on_boundary] * cell
+    # points exactly SR above and below each observer: in the outer rows of a four-row lookup
+    edge = np.concatenate([observers + [0.0, sensor_range], observers - [0.0, sensor_range]])
+    xy = np.concatenate([rng.uniform(-out, 150 + out, (n_points, 2)), edge])
+    n_points = xy.shape[0]
+    pb = rng.integers(0, n_blocks, n_points)
+    by_block = np.argsort(pb, kind="stable")
+    xy, pb = xy[by_block], pb[by_block]
+    pts = kernels.Points(xy[:, 0].copy(), xy[:, 1].copy(), np.ones(n_points, np.int64), pb,
+                         np.zeros(n_points, np.int64), np.zeros(n_points, np.int64))  # fmt: skip
+    grid = kernels.grid_nb(pts, n_blocks, 150.0, 150.0, sensor_range)
+    destinations = observers.copy()  # keep = stay: both moves sit still
+    none = np.zeros(0, np.int64)
+    goals = kernels.Goals(np.zeros(0), np.zeros(0), 0, none, none, np.zeros(0), np.zeros(0))
+    mstart, mpts, _, ostart, considered = kernels.covers_nb(
+        observers, destinations, goals, p, pts, grid, sensor_range
+    )
+    assert ostart.tolist() == list(range(0, 2 * n_obs + 1, 2))
+    r2 = sensor_range * sensor_range
+    for i, move in enumerate(considered):
+        k = move // 2
+        d2 = (pts.px - observers[k, 0]) ** 2 + (pts.py - observers[k, 1]) ** 2
+        found = mpts[mstart[i] : mstart[i + 1]]
+        assert np.all(np.diff(pb[found]) >= 0)  # block after block
+        assert sorted(found.tolist()) == np.flatnonzero(d2 <= r2).tolist()
+
+
 # ------------------------------------------------------------------ the greedy pass, exactly
 @settings(max_examples=120, deadline=None)
 @given(

@@ -888,16 +888,49 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             y = qy[b]
             x0, x1 = span_nb(x, span, cell, nx)
             y0, y1 = span_nb(y, span, cell, ny)
-            for yy in range(y0, y1 + 1):
-                lo = start[b * n_cells + yy * nx + x0]
-                hi = start[b * n_cells + yy * nx + x1 + 1]
-                for i in range(lo, hi):  # the cells x0 .. x1 of a row are contiguous
+            # the cells x0 .. x1 of a row are one range of ``order``; each point is written
+            # always and kept if within SR: no branch to mispredict (``buf`` has room for
+            # every point after n)
+            row = b * n_cells + y0 * nx + x0
+            cells = x1 + 1 - x0
+            lo0 = start[row]
+            end0 = start[row + cells] - lo0
+            if y1 - y0 <= 2:
+                # up to three rows (nearly every lookup with cells of SR) as one loop over
+                # k in [0, end2), row r's points at k in [end_(r-1), end_r), index k +
+                # lo_r - end_(r-1): the only unpredictable loop exit is the last row's
+                lo1 = lo0
+                lo2 = lo0
+                end1 = end0
+                end2 = end0
+                if y1 > y0:
+                    lo1 = start[row + nx]
+                    end1 = end0 + start[row + nx + cells] - lo1
+                    end2 = end1
+                    if y1 > y0 + 1:
+                        lo2 = start[row + 2 * nx]
+                        end2 = end1 + start[row + 2 * nx + cells] - lo2
+                shift1 = lo1 - end0
+                shift2 = lo2 - end1
+                for k in range(end2):
+                    i = lo0 + k
+                    if k >= end0:
+                        i = shift1 + k
+                    if k >= end1:
+                        i = shift2 + k
                     dx = sorted_x[i] - x
                     dy = sorted_y[i] - y
-                    # written always, kept if within SR: no branch to mispredict (``buf``
-                    # has room for every point after n)
                     buf[n] = order[i]
                     n += np.int64(dx * dx + dy * dy <= r2)
+            else:
+                for yy in range(y0, y1 + 1):
+                    lo = start[b * n_cells + yy * nx + x0]
+                    hi = start[b * n_cells + yy * nx + x1 + 1]
+                    for i in range(lo, hi):
+                        dx = sorted_x[i] - x
+                        dy = sorted_y[i] - y
+                        buf[n] = order[i]
+                        n += np.int64(dx * dx + dy * dy <= r2)
             if shared:
                 found = n - first_point
                 if n_memo + found > memo.shape[0]:
