@@ -897,8 +897,8 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             end0 = start[row + cells] - lo0
             if y1 - y0 <= 2:
                 # up to three rows (nearly every lookup with cells of SR) as one loop over
-                # k in [0, end2), row r's points at k in [end_(r-1), end_r), index k +
-                # lo_r - end_(r-1): the only unpredictable loop exit is the last row's
+                # pos in [0, end2), row r's points at pos in [end_(r-1), end_r), index
+                # pos + lo_r - end_(r-1): the only unpredictable loop exit is the last row's
                 lo1 = lo0
                 lo2 = lo0
                 end1 = end0
@@ -912,12 +912,12 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                         end2 = end1 + start[row + 2 * nx + cells] - lo2
                 shift1 = lo1 - end0
                 shift2 = lo2 - end1
-                for k in range(end2):
-                    i = lo0 + k
-                    if k >= end0:
-                        i = shift1 + k
-                    if k >= end1:
-                        i = shift2 + k
+                for pos in range(end2):
+                    i = lo0 + pos
+                    if pos >= end0:
+                        i = shift1 + pos
+                    if pos >= end1:
+                        i = shift2 + pos
                     dx = sorted_x[i] - x
                     dy = sorted_y[i] - y
                     buf[n] = order[i]
