@@ -1,4 +1,4 @@
-"""``greedy-predictive`` side by side with a pinned revision, in one process.
+"""``greedy-predictive`` (or ``--controller``) side by side with a pinned revision, in one process.
 
 The baseline is a git revision of this repository (``--base``, by default
 the last revision before the planner's third round of optimisation),
@@ -24,6 +24,7 @@ Usage::
     python benchmarks/bench_greedy_pair.py [--base ababe40] [--rounds 20] [--seeds 10]
     python benchmarks/bench_greedy_pair.py --set n_observers=100 --set n_targets=1000 \
         --set n_vertices=5000 --set n_steps=100 --rounds 3 --seeds 2 --name greedy_pair_large
+    python benchmarks/bench_greedy_pair.py --controller hchp --base REV --name hchp_pair
 
 ``--set KEY=VALUE`` changes the base configuration (values read as JSON, else as text).
 """
@@ -74,11 +75,11 @@ def _modules(package: str):
     }
 
 
-def _run(mods, scenario, world, seed):
+def _run(mods, scenario, world, seed, controller=CONTROLLER):
     """(per-step counts, wall seconds, CPU seconds) of one run."""
     sim = mods["simulation"]
     w0, c0 = time.perf_counter(), time.process_time()
-    result = sim.simulate(scenario, CONTROLLER, seed=seed, world=world)
+    result = sim.simulate(scenario, controller, seed=seed, world=world)
     c1, w1 = time.process_time(), time.perf_counter()
     return np.asarray(result.counts), w1 - w0, c1 - c0
 
@@ -88,6 +89,7 @@ def main(argv=None) -> dict:
     p.add_argument("--base", default=BASE, help="git revision to compare with")
     p.add_argument("--rounds", type=int, default=20)
     p.add_argument("--seeds", type=int, default=10, help="seeds per round")
+    p.add_argument("--controller", default=CONTROLLER, help="controller name (both sides)")
     _common.add_set_option(p)
     p.add_argument("--name", default="greedy_pair", help="name of the result file")
     args = p.parse_args(argv)
@@ -102,7 +104,7 @@ def main(argv=None) -> dict:
         worlds = {k: [m["world"].World.build(scenario[k], s) for s in seeds]
                   for k, m in sides.items()}  # fmt: skip
         for k, m in sides.items():  # warm-up: compiles
-            _run(m, scenario[k], m["world"].World.build(scenario[k], 99), 99)
+            _run(m, scenario[k], m["world"].World.build(scenario[k], 99), 99, args.controller)
         wall = {k: np.empty((args.rounds, args.seeds)) for k in sides}
         cpu = {k: np.empty((args.rounds, args.seeds)) for k in sides}
         loads = []
@@ -113,7 +115,7 @@ def main(argv=None) -> dict:
                 counts = {}
                 for k in order:
                     counts[k], wall[k][r, i], cpu[k][r, i] = _run(
-                        sides[k], scenario[k], worlds[k][i], seed
+                        sides[k], scenario[k], worlds[k][i], seed, args.controller
                     )
                 if not np.array_equal(counts["base"], counts["ours"]):
                     raise AssertionError(f"seed {seed}: the runs differ (not bit-identical)")
@@ -130,7 +132,7 @@ def main(argv=None) -> dict:
                 "rounds": ratios.tolist()}  # fmt: skip
 
     data = {
-        "controller": CONTROLLER,
+        "controller": args.controller,
         "base_revision": _common.describe_source(args.base),
         "ours_revision": _common.describe_source("."),
         "scenario": scenario["ours"].to_dict(),
