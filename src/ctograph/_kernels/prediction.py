@@ -397,7 +397,7 @@ def _one_turn_nb(graph, targets, j, distance, u_turns, limits, out):
     lengths = graph.lengths
     u = targets.prev[j]
     v = targets.next[j]
-    remaining = distance - (targets.length[j] - targets.offset[j]) / 1.0
+    remaining = distance - (targets.length[j] - targets.offset[j])  # the search's, at pace 1
     start = indptr[v]
     degree = indptr[v + 1] - start
     any_turn = u_turns or degree == 1
@@ -405,7 +405,7 @@ def _one_turn_nb(graph, targets, j, distance, u_turns, limits, out):
     if choices > limits.max_paths or choices > limits.max_frontier:
         return 0
     for slot in range(start, start + degree):
-        if (any_turn or indices[slot] != u) and 0.0 + remaining * 1.0 >= lengths[slot]:
+        if (any_turn or indices[slot] != u) and remaining >= lengths[slot]:
             return 0
     p = 1.0 / choices
     base = j * limits.max_paths
@@ -416,7 +416,7 @@ def _one_turn_nb(graph, targets, j, distance, u_turns, limits, out):
         if not any_turn and w == u:
             continue
         _write_point(
-            graph.xy, v, w, lengths[slot], 0.0 + remaining * 1.0, p, base + count, out.xy,
+            graph.xy, v, w, lengths[slot], remaining, p, base + count, out.xy,
             out.prob, out.prev, out.next, out.offset,
         )  # fmt: skip
         count += 1
