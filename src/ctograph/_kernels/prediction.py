@@ -532,24 +532,15 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
             widest = max(widest, indptr[vertex + 1] - indptr[vertex])
         q = np.empty(widest)
     for j in range(n_targets):
-        # the root: the target itself, with everything still to travel
         base = j * max_paths
-        n_prev[0] = prev[j]
-        n_next[0] = nxt[j]
-        n_len[0] = length[j]
-        n_off[0] = offset[j]
-        n_rem[0] = distance
-        n_prob[0] = 1.0
-        n_seq[0] = 0
-        n_goal[0] = traffic.goal[j0 + j] if kind == ORACLE else 0
-        n_pace[0] = 1.0
+        pace = 1.0
         if timed:
-            n_pace[0] = pace_of(kind, traffic, slot_of_nb(graph, prev[j], nxt[j], length[j]))
-        if not offset[j] + distance * n_pace[0] >= length[j]:
+            pace = pace_of(kind, traffic, slot_of_nb(graph, prev[j], nxt[j], length[j]))
+        if not offset[j] + distance * pace >= length[j]:
             # it ends on its own edge: one leaf of probability 1, nothing left out (what the
             # search below gives, without its frontier; most targets at short distances)
             _write_point(
-                xy, prev[j], nxt[j], length[j], offset[j] + distance * n_pace[0], 1.0, base,
+                xy, prev[j], nxt[j], length[j], offset[j] + distance * pace, 1.0, base,
                 out_xy, out_prob, out_prev, out_next, out_offset,
             )  # fmt: skip
             out_count[j] = 1
@@ -562,6 +553,16 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
             if count > 0:
                 _pad(out, base + count, base + max_paths)
                 continue
+        # the root: the target itself, with everything still to travel
+        n_prev[0] = prev[j]
+        n_next[0] = nxt[j]
+        n_len[0] = length[j]
+        n_off[0] = offset[j]
+        n_rem[0] = distance
+        n_prob[0] = 1.0
+        n_seq[0] = 0
+        n_goal[0] = traffic.goal[j0 + j] if kind == ORACLE else 0
+        n_pace[0] = pace
         heap[0] = 0
         size = 1
         fresh = 1  # node slots 0 .. fresh - 1 have been used; free[:n_free] were released
