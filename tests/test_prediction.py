@@ -13,6 +13,7 @@ from scipy import stats
 from ctograph import prediction, targets
 from ctograph._kernels.prediction import (
     PACK_BLOCK,
+    SORTED_FRONTIER,
     predict_nb,
     predict_packed_nb,
     predict_states_nb,
@@ -527,6 +528,21 @@ def test_kernel_and_twin_agree_exactly(world, max_paths, frontier, budget):
     assert_same(a, b)
 
 
+@SLOW
+@given(worlds(), st.integers(1, 24), st.integers(1, 96), st.integers(0, 600))
+def test_sorted_and_heap_frontiers_give_the_twins_points(world, max_paths, extra, budget):
+    """Frontiers just beyond ``SORTED_FRONTIER`` are a min-max heap, those up to it a
+    sorted run: both must be the twin's search. (Frontiers this large do not fill here;
+    a full sorted run is the test above, the heap's discards its own test below.)"""
+    g, s, distance, u_turns = world
+    for frontier in (SORTED_FRONTIER - extra + 1, SORTED_FRONTIER + extra):
+        common = dict(u_turns=u_turns, max_paths=max_paths, max_frontier=frontier,
+                      max_expansions=budget)  # fmt: skip
+        a = predict(g, s, distance, 1, backend="numba", **common)
+        b = predict(g, s, distance, 1, backend="numpy", **common)
+        assert_same(a, b)
+
+
 @settings(max_examples=15, deadline=None)
 @given(worlds(), st.integers(1, 16))
 def test_default_kernels_agree_exactly(world, max_paths):
@@ -622,3 +638,100 @@ def test_frontier_heap_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(
             ranked = sorted(reference, key=rank)
             assert heap[kp._best_at(heap, size, prob, seq)] == ranked[0]
             assert heap[0] == ranked[-1]
+
+
+# ------------------------------------------------------- the frontier's sorted run
+_RUN_OP = st.tuples(
+    st.sampled_from(["add", "add", "add", "best", "worst", "down", "up"]), st.integers(0, 5)
+)
+
+
+@settings(max_examples=100, deadline=None)
+@given(ops=st.lists(_RUN_OP, min_size=50, max_size=400), most=st.integers(1, 40))
+def test_frontier_run_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(ops, most):
+    """The sorted run of at most ``most`` paths in its array of ``3 * most + 3``: each
+    path is added where ``_rank_position`` says (it is created after all the others), and
+    the run drifts to either end of the array and is centred again. ``down``: the best is
+    taken and a path less likely than all is added (the run creeps down, as in a search
+    whose children rank last); ``up``: the last-ranked goes and a most likely one comes.
+    Runs of them (``level`` times) reach the ends of the array."""
+    from ctograph._kernels import prediction as kp
+
+    order = np.empty(3 * most + 3, dtype=np.int64)
+    lo = hi = most + 1
+    made, reference = 0, []
+    rank = lambda n: (-prob[n], seq[n])  # noqa: E731
+    steps = []
+    for op, level in ops:  # a "down" or "up" is repeated to drift far
+        steps += [(op, level)] * (8 * level + 1 if op in ("down", "up") else 1)
+    prob = np.empty(len(steps) + 1)
+    seq = np.arange(len(steps) + 1)
+    for op, level in steps:
+        if op in ("down", "up") and reference:
+            ranked = sorted(reference, key=rank)
+            if op == "down":
+                hi -= 1
+                assert order[hi] == ranked[0]
+                reference.remove(ranked[0])
+                ranked = ranked[1:]
+                prob[made] = prob[ranked[-1]] / 2 if ranked else 1.0
+            else:
+                assert order[lo] == ranked[-1]
+                lo += 1
+                reference.remove(ranked[-1])
+                ranked = ranked[:-1]
+                prob[made] = prob[ranked[0]] * 2 if ranked else 1.0
+            at = kp._rank_position(order, lo, hi, prob, prob[made])
+            lo, hi, landed = kp._place(order, lo, hi, at, made)
+            assert order[landed] == made and 0 <= lo <= landed < hi <= order.shape[0]
+            reference.append(made)
+            made += 1
+        elif op in ("add", "down", "up") or not reference:
+            if len(reference) == most:  # full: the last-ranked goes first, as in the search
+                reference.sort(key=rank)
+                assert order[lo] == reference.pop()
+                lo += 1
+            prob[made] = 0.5**level  # probabilities tie often
+            at = kp._rank_position(order, lo, hi, prob, prob[made])
+            lo, hi, landed = kp._place(order, lo, hi, at, made)
+            assert order[landed] == made and 0 <= lo <= landed < hi <= order.shape[0]
+            reference.append(made)
+            made += 1
+        elif op == "best":
+            hi -= 1
+            reference.sort(key=rank)
+            assert order[hi] == reference.pop(0)
+        else:
+            reference.sort(key=rank)
+            assert order[lo] == reference.pop()
+            lo += 1
+        assert list(order[lo:hi]) == sorted(reference, key=rank)[::-1]  # worst-first
+
+
+@pytest.mark.parametrize("most", [2, 5, 40])
+@pytest.mark.parametrize("direction", ["down", "up"])
+def test_frontier_run_is_centred_again_at_either_end(most, direction):
+    """A full run whose best is taken and a least likely path added, again and again,
+    creeps to the start of its array (``up``: to the end, the last-ranked dropped and a
+    most likely path added); each time it gets there it is centred, and stays sorted."""
+    from ctograph._kernels import prediction as kp
+
+    n = 5 * most + 10
+    order = np.empty(3 * most + 3, dtype=np.int64)
+    prob = (0.5 if direction == "down" else 2.0) ** np.arange(n, dtype=np.float64)
+    lo = hi = most + 1
+    centred = 0
+    for made in range(n):
+        if hi - lo == most:
+            if direction == "down":
+                hi -= 1
+            else:
+                lo += 1
+        at = kp._rank_position(order, lo, hi, prob, prob[made])
+        before = lo
+        lo, hi, landed = kp._place(order, lo, hi, at, made)
+        centred += abs(lo - before) > 1  # the run moved by more than a place: centred
+        assert order[landed] == made
+        want = list(range(made, max(-1, made - most), -1))  # newest worst ("down") ...
+        assert list(order[lo:hi]) == (want if direction == "down" else want[::-1])
+    assert centred >= 2

@@ -30,8 +30,18 @@ exponentially with the number of vertices passed):
   is no longer branched but followed along its first allowed choice (CSR
   order) at every vertex to a single leaf, and the other choices are discarded.
 
+The frontier is kept in one of two ways, which take out and discard the same
+paths (the rank is a strict total order), so give the same points bit for bit:
+up to ``SORTED_FRONTIER`` paths, a run sorted by rank, the best at one end and
+the last-ranked at the other, into which a child is inserted; beyond, a
+min-max heap. A search takes out the best path and adds its children, which
+rank low and (under uniform turns) one right after another, so the run mostly
+moves a few entries at its low end; but an insertion is O(max_frontier) at
+worst, against O(log max_frontier) for the heap, which is faster beyond.
+
 So the work per target is at most ``max_expansions`` expansions of O(degree *
-log(max_frontier)) each, plus ``max_paths`` walks of at most D edges, D being
+log(max_frontier)) each (O(degree * max_frontier) in the sorted run), plus
+``max_paths`` walks of at most D edges, D being
 the number of vertices a path passes (``distance / shortest edge`` + 1 at most).
 
 What is exact:
@@ -77,6 +87,12 @@ FRONTIER_PER_PATH = 8
 MIN_FRONTIER = 256
 #: Default expansion budget: ``EXPANSIONS_PER_SLOT * max_frontier``.
 EXPANSIONS_PER_SLOT = 2
+#: Largest frontier kept as a sorted run (beyond it, a min-max heap). Measured on the
+#: recorded plans of the base world and of N 100, M 1,000, V 5,000 (the prediction of a
+#: greedy-predictive plan, sorted run against heap, bit-identical): x1.2-1.4 and x4.0-4.3
+#: at 256 paths (max_paths <= 32), x1.17 and x3.0 at 512, x1.05 and x2.6 at 1,024,
+#: x0.7 and x1.75 at 2,048, x0.5 and x0.7 at 4,096.
+SORTED_FRONTIER = 1024
 
 
 class Limits(NamedTuple):
@@ -337,6 +353,53 @@ def _take(heap, size, i, prob, seq):
     return node
 
 
+# The sorted run: ``order[lo:hi]`` holds the frontier's node slots worst-first (ascending
+# rank), in an array of 3 * max_frontier + 3 entries, so that there is room to insert at
+# either end; the best path is order[hi - 1], the last-ranked order[lo].
+
+
+@jit
+def _rank_position(order, lo, hi, prob, p):
+    """Where a path of probability ``p`` created after every path of ``order[lo:hi]``
+    goes: the first index whose path is at least as likely (it ranks after those)."""
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if prob[order[mid]] < p:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@jit
+def _place(order, lo, hi, pos, node):
+    """Insert ``node`` before ``order[pos]`` in the run ``order[lo:hi]``, moving its
+    shorter side; returns the new (lo, hi) and the index the node landed at."""
+    cap = order.shape[0]
+    down = pos - lo <= hi - pos
+    if (down and lo == 0) or (not down and hi == cap):
+        # no room on that side: centre the run (its array is over 3 times its length)
+        shift = (cap - (hi - lo)) // 2 - lo
+        if shift > 0:
+            for i in range(hi - 1, lo - 1, -1):
+                order[i + shift] = order[i]
+        else:
+            for i in range(lo, hi):
+                order[i + shift] = order[i]
+        lo += shift
+        hi += shift
+        pos += shift
+    if down:
+        for i in range(lo, pos):
+            order[i - 1] = order[i]
+        order[pos - 1] = node
+        return lo - 1, hi, pos - 1
+    for i in range(hi, pos, -1):
+        order[i] = order[i - 1]
+    order[pos] = node
+    return lo, hi + 1, pos
+
+
 @jit
 def _first_choice(indptr, indices, prev, vertex, u_turns):
     """CSR slot of the first allowed neighbour of ``vertex`` (coming from ``prev``), and
@@ -508,12 +571,13 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     out_offset = out.offset
     out_mass = out.mass
     out_exact = out.exact
-    # The frontier: node slots holding partial paths (the n_* fields) in a min-max heap
-    # (``heap``), so that both the path to expand and the one to discard are found in
-    # O(log max_frontier). ``free`` lists released slots. Workspace is allocated once,
-    # reused per target.
+    # The frontier: node slots holding partial paths (the n_* fields), in the sorted run
+    # ``order[lo:hi]`` or the min-max heap ``order[:size]`` (module docstring), so that
+    # both the path to expand and the one to discard are found at once. ``free`` lists
+    # released slots. Workspace is allocated once, reused per target.
     n_targets = prev.shape[0]
-    heap = np.empty(max_frontier, dtype=np.int64)
+    sorted_run = max_frontier <= SORTED_FRONTIER
+    order = np.empty(3 * max_frontier + 3 if sorted_run else max_frontier, dtype=np.int64)
     free = np.empty(max_frontier, dtype=np.int64)
     n_prev = np.empty(max_frontier, dtype=np.int64)
     n_next = np.empty(max_frontier, dtype=np.int64)
@@ -563,7 +627,9 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         n_seq[0] = 0
         n_goal[0] = traffic.goal[j0 + j] if kind == ORACLE else 0
         n_pace[0] = pace
-        heap[0] = 0
+        lo = max_frontier + 1
+        hi = lo + 1
+        order[lo if sorted_run else 0] = 0
         size = 1
         fresh = 1  # node slots 0 .. fresh - 1 have been used; free[:n_free] were released
         n_free = 0
@@ -573,7 +639,11 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         discarded = False
         worst_discarded = 0.0
         while size > 0 and count < max_paths:
-            node = _take(heap, size, _best_at(heap, size, n_prob, n_seq), n_prob, n_seq)
+            if sorted_run:
+                hi -= 1
+                node = order[hi]
+            else:
+                node = _take(order, size, _best_at(order, size, n_prob, n_seq), n_prob, n_seq)
             size -= 1
             free[n_free] = node
             n_free += 1
@@ -634,6 +704,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
             if kind != UNIFORM:
                 child_goal = turn_weights_nb(kind, traffic, indptr, indices, u, v, goal,
                                              u_turns, q)  # fmt: skip
+            at = -1  # where the last child went in the sorted run
             for slot in range(start, start + degree):
                 w = indices[slot]
                 if kind == UNIFORM:
@@ -644,15 +715,18 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                         continue
                     pc = p * q[slot - start]
                 if size == max_frontier:  # full: discard the newcomer or the last-ranked path
-                    last = heap[0]
+                    last = order[lo] if sorted_run else order[0]
                     discarded = True
                     if not _before(pc, seq, n_prob[last], n_seq[last]):
                         worst_discarded = max(worst_discarded, pc)
                         seq += 1
                         continue
                     worst_discarded = max(worst_discarded, n_prob[last])
-                    child = last  # the child takes the discarded path's slot and heap place
+                    child = last  # the child takes the discarded path's slot (and heap place)
                     replace = True
+                    if sorted_run:
+                        lo += 1
+                        size -= 1
                 elif n_free > 0:
                     n_free -= 1
                     child = free[n_free]
@@ -671,10 +745,17 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                 n_goal[child] = child_goal
                 n_pace[child] = pace_of(kind, traffic, slot) if timed else 1.0
                 seq += 1
-                if replace:  # one pass down from the root instead of a removal and an addition
-                    _trickle_down(heap, size, 0, n_prob, n_seq)
+                if sorted_run:
+                    if kind != UNIFORM or at < 0:
+                        at = _rank_position(order, lo, hi, n_prob, pc)
+                    # else this child, as likely as the last and created after it, ranks
+                    # just after it: it goes where the last one went
+                    lo, hi, at = _place(order, lo, hi, at, child)
+                    size += 1
+                elif replace:  # one pass down from the root instead of a removal and an addition
+                    _trickle_down(order, size, 0, n_prob, n_seq)
                 else:
-                    _push(heap, size, child, n_prob, n_seq)
+                    _push(order, size, child, n_prob, n_seq)
                     size += 1
         if expansions >= max_expansions:  # walked leaves may be out of order
             _sort_points(base, count, out)
@@ -684,7 +765,8 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         # the most likely partial path not followed to its end, discarded or still waiting
         bound = worst_discarded
         if size > 0:
-            bound = max(bound, n_prob[heap[_best_at(heap, size, n_prob, n_seq)]])
+            best = order[hi - 1] if sorted_run else order[_best_at(order, size, n_prob, n_seq)]
+            bound = max(bound, n_prob[best])
         left_out = discarded or size > 0
         exact = not left_out or (count == max_paths and bound <= out_prob[base + count - 1])
         if left_out:  # renormalise the kept probabilities
