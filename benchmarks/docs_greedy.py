@@ -219,8 +219,43 @@ def greedy_budget() -> str:
     )
 
 
+def _us_or_ms(us: float) -> str:
+    return f"{us / 1e3:,.0f} ms" if us >= 1e4 else f"{us:.1f} us"
+
+
+def prediction_pair() -> str:
+    """``bench_prediction_pair.py``: a plan's prediction against a pinned revision's kernel,
+    on the base world and the large one (``prediction_pair_large``), bit-identical."""
+    found = [(n, _common.read(n)) for n in ("prediction_pair", "prediction_pair_large")]
+    found = [(n, d) for n, d in found if d is not None]
+    if not found:
+        return _missing("python benchmarks/bench_prediction_pair.py")
+    rows = [
+        "| world | plans | base: prediction a plan, fastest repeat | this code | speed-up, "
+        "fastest repeats (range over the repeats) | every output |",
+        "|---|---:|---:|---:|---:|---|",
+    ]
+    for _, d in found:
+        fastest = d["fastest_us_per_plan"]
+        paired = d["speedup_per_repeat"]
+        rows.append(_row([
+            f"{_changes(d['changes'])}, `max_paths` {d['max_paths']}", d["plans"],
+            f"{_us_or_ms(fastest['base'])} (`{d['base_revision']}`)",
+            f"{_us_or_ms(fastest['ours'])} (`{d['ours_revision']}`)",
+            f"x{d['speedup_fastest']:.2f} ({min(paired):.2f}-{max(paired):.2f})",
+            "bit-identical" if d["bit_identical"] else "**differs**",
+        ]))  # fmt: skip
+    return (
+        "The prediction of every recorded `greedy-predictive` plan (each target at each "
+        "sample distance), by this kernel and by the base revision's, in one process, the "
+        "repeats alternating which goes first."
+        "\n\n" + "\n".join(rows) + "\n\n" + "\n\n".join(_prov(d) for _, d in found)
+    )
+
+
 #: marker name -> renderer, for docs/performance.md
 SECTIONS: dict = {
+    "prediction_pair": prediction_pair,
     "greedy_pair": greedy_pair,
     "greedy_profile": greedy_profile,
     "greedy_profile_large": functools.partial(greedy_profile, "greedy_profile_large"),
