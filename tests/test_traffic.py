@@ -12,6 +12,7 @@ from ctograph._kernels.prediction import (
     LEARNED,
     ORACLE,
     UNIFORM,
+    Limits,
     default_limits,
     empty_predicted,
     predict_states_nb,
@@ -262,9 +263,9 @@ def test_learned_counts_a_turn_seen_on_both_sides():
 # ---------------------------------------------------------------- predictors
 
 
-def _predict(kind, tr, g, t, distance, u_turns, backend, max_paths=16):
+def _predict(kind, tr, g, t, distance, u_turns, backend, max_paths=16, limits=None):
     out = empty_predicted(t.n_targets, max_paths)
-    limits = default_limits(max_paths)
+    limits = default_limits(max_paths) if limits is None else limits
     f = predict_turns_nb if backend == "numba" else predict_turns_np
     f(g.csr, t, distance, u_turns, limits, out, kind, tr, 0)
     return out
@@ -287,6 +288,29 @@ def test_learned_and_oracle_predictions_match_their_twin(seed, distance, u_turns
             assert np.array_equal(x, y, equal_nan=True)
         sums = a.prob.reshape(6, max_paths).sum(axis=1)
         assert np.allclose(sums, 1.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 1000), distance=st.floats(0.0, 80.0), u_turns=st.booleans(),
+       max_paths=st.integers(1, 12), frontier=st.integers(1, 24),
+       budget=st.integers(0, 40))  # fmt: skip
+def test_learned_and_oracle_predictions_match_their_twin_when_the_frontier_fills(
+    seed, distance, u_turns, max_paths, frontier, budget
+):
+    """Small frontiers and budgets: paths discarded from a full sorted run, each child of
+    its own probability, then walked past the budget along the most likely turns."""
+    g = _graph(seed % 5)
+    t = _targets(g, 6, seed)
+    rng = np.random.default_rng(seed)
+    learned = build_traffic("trips", g, 6, learn=True)
+    learned.counts[:] = rng.integers(0, 5, learned.counts.shape[0])
+    learned.goal[:] = rng.integers(-1, g.n_vertices, 6)
+    limits = Limits(max_paths, frontier, budget)
+    for kind in (LEARNED, ORACLE):
+        a = _predict(kind, learned, g, t, distance, u_turns, "numba", max_paths, limits)
+        b = _predict(kind, learned, g, t, distance, u_turns, "numpy", max_paths, limits)
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x, y, equal_nan=True)
 
 
 def test_uniform_through_the_turn_table_is_todays_prediction():
