@@ -15,14 +15,15 @@ import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
-#: marker name -> (result file it reads, the script its missing line names)
+#: marker name -> (result files it reads, the script its missing line names)
 RESULTS = {
-    "greedy_pair": ("greedy_pair", "bench_greedy_pair.py"),
-    "greedy_profile": ("greedy_profile", "profile_greedy.py"),
-    "greedy_profile_large": ("greedy_profile_large", "profile_greedy.py"),
-    "plan_latency_greedy": ("plan_latency_greedy", "bench_plan.py"),
-    "greedy_fast_settings": ("greedy_fast_settings", "greedy_fast_settings.py"),
-    "greedy_budget": ("greedy_budget", "greedy_budget.py"),
+    "greedy_pair": (["greedy_pair"], "bench_greedy_pair.py"),
+    "greedy_profile": (["greedy_profile"], "profile_greedy.py"),
+    "greedy_profile_large": (["greedy_profile_large"], "profile_greedy.py"),
+    "plan_latency_greedy": (["plan_latency_greedy"], "bench_plan.py"),
+    "greedy_fast_settings": (["greedy_fast_settings"], "greedy_fast_settings.py"),
+    "greedy_budget": (["greedy_budget"], "greedy_budget.py"),
+    "prediction_pair": (["prediction_pair", "prediction_pair_large"], "bench_prediction_pair.py"),
 }
 
 
@@ -68,7 +69,7 @@ def _serve(monkeypatch, common, name: str, data: dict) -> list[str]:
     return asked
 
 
-def test_the_sections_are_the_six_markers(mods):
+def test_the_sections_are_the_seven_markers(mods):
     docs_greedy, _ = mods
     assert set(docs_greedy.SECTIONS) == set(RESULTS)
 
@@ -78,7 +79,7 @@ def test_a_missing_result_gives_one_line_naming_its_command(mods, monkeypatch, m
     docs_greedy, common = mods
     asked = _serve(monkeypatch, common, "nothing", {})
     text = docs_greedy.SECTIONS[marker]()
-    assert asked == [RESULTS[marker][0]]
+    assert asked == RESULTS[marker][0]
     assert len(text.strip().splitlines()) == 1, text
     assert "no results yet" in text
     assert f"python benchmarks/{RESULTS[marker][1]}" in text
@@ -164,6 +165,26 @@ def test_greedy_budget_shows_time_speed_up_and_paired_difference_per_world(mods,
     assert row[-4:] == ["1.23 s", "x7.89", "0.5555", "-0.0123 ± 0.0042"]
     assert _row(text, "the defaults")[4] == "(the reference)"
     assert len(row) == 1 + 4 * len(worlds)
+
+
+def test_prediction_pair_shows_both_worlds_and_the_identity(mods, monkeypatch):
+    docs_greedy, common = mods
+    base, large = _stored(common, "prediction_pair"), _stored(common, "prediction_pair_large")
+    base.update(speedup_fastest=1.234, speedup_per_repeat=[1.1, 1.234, 1.5])
+    base["fastest_us_per_plan"].update(base=28.84, ours=20.61)
+    large["fastest_us_per_plan"].update(base=298_501.5, ours=73_205.9)
+    large["bit_identical"] = False
+
+    def read(wanted):
+        return {"prediction_pair": base, "prediction_pair_large": large}.get(wanted)
+
+    monkeypatch.setattr(common, "read", read)
+    rows = _cells(docs_greedy.SECTIONS["prediction_pair"]())[1:]
+    assert len(rows) == 2
+    assert rows[0][2].startswith("28.8 us (") and rows[0][3].startswith("20.6 us (")
+    assert rows[0][4] == "x1.23 (1.10-1.50)" and rows[0][5] == "bit-identical"
+    assert rows[1][2].startswith("299 ms (") and rows[1][3].startswith("73 ms (")
+    assert rows[1][5] == "**differs**"
 
 
 def test_us_formats_microseconds(mods):

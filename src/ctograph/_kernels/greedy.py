@@ -816,7 +816,11 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         k = mv // width
         c = mv - k * width
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
-            buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points))
+            # grown to what the moves so far project for all of them, so that a large
+            # world copies its lists about once (capped by every move covering every point)
+            projected = min((n // (i_move + 1) + 1) * n_considered * 9 // 8,
+                            n_considered * n_points)  # fmt: skip
+            buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points, projected))
         slot = -1
         if c < n_goal:
             slot = slot_of[c]
@@ -890,7 +894,9 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             y0, y1 = span_nb(y, span, cell, ny)
             # the cells x0 .. x1 of a row are one range of ``order``; each point is written
             # always and kept if within SR: no branch to mispredict (``buf`` has room for
-            # every point after n)
+            # every point after n). The indices are made unsigned (they are >= 0), so that
+            # numba emits no wraparound of negative ones: cover lists x1.05 on the base
+            # world, x1.15 on N 100, M 1,000, V 5,000.
             row = b * n_cells + y0 * nx + x0
             cells = x1 + 1 - x0
             lo0 = start[row]
@@ -918,18 +924,20 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                         i = shift1 + pos
                     if pos >= end1:
                         i = shift2 + pos
-                    dx = sorted_x[i] - x
-                    dy = sorted_y[i] - y
-                    buf[n] = order[i]
+                    u = np.uint64(i)
+                    dx = sorted_x[u] - x
+                    dy = sorted_y[u] - y
+                    buf[np.uint64(n)] = order[u]
                     n += np.int64(dx * dx + dy * dy <= r2)
             else:
                 for yy in range(y0, y1 + 1):
                     lo = start[b * n_cells + yy * nx + x0]
                     hi = start[b * n_cells + yy * nx + x1 + 1]
                     for i in range(lo, hi):
-                        dx = sorted_x[i] - x
-                        dy = sorted_y[i] - y
-                        buf[n] = order[i]
+                        u = np.uint64(i)
+                        dx = sorted_x[u] - x
+                        dy = sorted_y[u] - y
+                        buf[np.uint64(n)] = order[u]
                         n += np.int64(dx * dx + dy * dy <= r2)
             if shared:
                 found = n - first_point
