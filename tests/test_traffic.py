@@ -271,16 +271,22 @@ def _predict(kind, tr, g, t, distance, u_turns, backend, max_paths=16, limits=No
     return out
 
 
-@settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 1000), distance=st.floats(0.0, 80.0), u_turns=st.booleans(),
-       max_paths=st.integers(1, 24))  # fmt: skip
-def test_learned_and_oracle_predictions_match_their_twin(seed, distance, u_turns, max_paths):
+def _learned_world(seed):
+    """A graph, 6 targets, and a trips traffic record with random turn counts and goals."""
     g = _graph(seed % 5)
     t = _targets(g, 6, seed)
     rng = np.random.default_rng(seed)
     learned = build_traffic("trips", g, 6, learn=True)
     learned.counts[:] = rng.integers(0, 5, learned.counts.shape[0])
     learned.goal[:] = rng.integers(-1, g.n_vertices, 6)
+    return g, t, learned
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 1000), distance=st.floats(0.0, 80.0), u_turns=st.booleans(),
+       max_paths=st.integers(1, 24))  # fmt: skip
+def test_learned_and_oracle_predictions_match_their_twin(seed, distance, u_turns, max_paths):
+    g, t, learned = _learned_world(seed)
     for kind in (LEARNED, ORACLE):
         a = _predict(kind, learned, g, t, distance, u_turns, "numba", max_paths)
         b = _predict(kind, learned, g, t, distance, u_turns, "numpy", max_paths)
@@ -299,12 +305,7 @@ def test_learned_and_oracle_predictions_match_their_twin_when_the_frontier_fills
 ):
     """Small frontiers and budgets: paths discarded from a full sorted run, each child of
     its own probability, then walked past the budget along the most likely turns."""
-    g = _graph(seed % 5)
-    t = _targets(g, 6, seed)
-    rng = np.random.default_rng(seed)
-    learned = build_traffic("trips", g, 6, learn=True)
-    learned.counts[:] = rng.integers(0, 5, learned.counts.shape[0])
-    learned.goal[:] = rng.integers(-1, g.n_vertices, 6)
+    g, t, learned = _learned_world(seed)
     limits = Limits(max_paths, frontier, budget)
     for kind in (LEARNED, ORACLE):
         a = _predict(kind, learned, g, t, distance, u_turns, "numba", max_paths, limits)
