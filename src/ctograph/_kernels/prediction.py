@@ -723,10 +723,11 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
                         continue
                     worst_discarded = max(worst_discarded, n_prob[last])
                     child = last  # the child takes the discarded path's slot (and heap place)
-                    replace = True
                     if sorted_run:
                         lo += 1
                         size -= 1
+                    else:
+                        replace = True
                 elif n_free > 0:
                     n_free -= 1
                     child = free[n_free]
