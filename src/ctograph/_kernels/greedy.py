@@ -952,11 +952,17 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     return mstart, buf[:n], bonus, ostart, considered[:n_considered]
 
 
-# The loops over cover lists index with unsigned integers (``np.uint64``; every index is
-# >= 0): numba wraps a negative signed index around unless it can prove it is not one,
-# which costs a comparison and a select on every access. Without them the local search
-# is x1.35 faster on the base world and the greedy pass x1.1 (N 100, M 1,000, V 5,000:
-# x1.3 and x1.2); the cover lists' lookups do the same.
+@inline
+def _cover_point(mpts, i):
+    """Entry i of the cover lists, as an unsigned index (both are >= 0).
+
+    Numba wraps a negative signed index around unless it can prove it is not one, a
+    comparison and a select at every access; with unsigned ones the local search is
+    x1.35 faster on the base world and the greedy pass x1.1 (N 100, M 1,000, V 5,000:
+    x1.3 and x1.2). The cover lists' lookups do the same.
+    """
+    return np.uint64(mpts[np.uint64(i)])
+
 
 #: :func:`greedy_nb` goes lazy from this many points per observer. Profiled
 #: (``profile_greedy.py --set``), the greedy pass lazy / eager: N 12-100, M 24 (about 30
@@ -1008,7 +1014,7 @@ def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
     for i_move in range(n_considered):
         g = 0
         for i in range(mstart[i_move], mstart[i_move + 1]):
-            p = np.uint64(mpts[np.uint64(i)])
+            p = _cover_point(mpts, i)
             g += pw[p]
             imoves[fill[p]] = i_move
             fill[p] += 1
@@ -1033,7 +1039,7 @@ def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
         mv = considered[best]
         chosen[mv // width] = mv % width
         for i in range(mstart[best], mstart[best + 1]):
-            p = np.uint64(mpts[np.uint64(i)])
+            p = _cover_point(mpts, i)
             if covered[p]:
                 continue
             covered[p] = True
@@ -1063,7 +1069,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
     for i_move in range(n_considered):
         g = 0
         for i in range(mstart[i_move], mstart[i_move + 1]):
-            g += pw[np.uint64(mpts[np.uint64(i)])]
+            g += pw[_cover_point(mpts, i)]
         if g > 0:
             value[i_move] = g + bonus[i_move]
             heap[size] = i_move
@@ -1079,7 +1085,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
         if chosen[k] < 0 and stamp[top] != n_chosen:  # a bound: work the value out again
             g = 0
             for i in range(mstart[top], mstart[top + 1]):
-                p = np.uint64(mpts[np.uint64(i)])
+                p = _cover_point(mpts, i)
                 if not covered[p]:
                     g += pw[p]
             stamp[top] = n_chosen
@@ -1091,7 +1097,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
             chosen[k] = considered[top] - k * width
             n_chosen += 1
             for i in range(mstart[top], mstart[top + 1]):
-                covered[np.uint64(mpts[np.uint64(i)])] = True
+                covered[_cover_point(mpts, i)] = True
         size -= 1  # chosen, of a served observer, or without gain: out of the heap
         heap[0] = heap[size]
         _sift_down_nb(heap, size, 0, value)
@@ -1118,7 +1124,7 @@ def add_nb(mstart, mpts, pw, count, mv, step):
     to 1 (adding) or from 1 to 0 (removing)."""
     g = 0
     for i in range(mstart[mv], mstart[mv + 1]):
-        p = np.uint64(mpts[np.uint64(i)])
+        p = _cover_point(mpts, i)
         if step > 0:
             if count[p] == 0:
                 g += pw[p]
@@ -1166,7 +1172,7 @@ def local_search_nb(
             for i_move in range(ostart[k], ostart[k + 1]):
                 g = 0
                 for i in range(mstart[i_move], mstart[i_move + 1]):
-                    p = np.uint64(mpts[np.uint64(i)])
+                    p = _cover_point(mpts, i)
                     g += pw[p] * np.int64(count[p] == 0)  # branch-free: unpredictable
                 if g > 0:
                     g += bonus[i_move]
@@ -1229,7 +1235,7 @@ def contributes_nb(mstart, mpts, pw, count, mv):
     """Whether move mv (a position in the lists of :func:`covers_nb`) covers a point of
     positive weight that no other chosen move covers."""
     for i in range(mstart[mv], mstart[mv + 1]):
-        p = np.uint64(mpts[np.uint64(i)])
+        p = _cover_point(mpts, i)
         if count[p] == 1 and pw[p] > 0:
             return True
     return False
