@@ -109,6 +109,11 @@ def main(argv=None) -> dict:
     _common.add_set_option(p)
     p.add_argument("--name", default="prediction_pair", help="name of the result file")
     args = p.parse_args(argv)
+    for name in ("seeds", "repeats"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name}: an integer >= 1, not {getattr(args, name)}")
+    if not 0 <= args.max_paths <= 4096:
+        p.error(f"--max-paths: an integer in [0, 4096] (0: the planner's), not {args.max_paths}")
     changes = _common.settings(args.set)
     started, load_before = time.time(), _common.load()
     scenario = Scenario(**changes)

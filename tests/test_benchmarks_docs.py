@@ -164,3 +164,18 @@ def test_every_result_run_all_writes_is_rendered(bench_docs, run_all, monkeypatc
             render()
     written = {name for step in run_all.STEPS for name in step.results}
     assert written <= seen, f"written by run_all.py, in no document: {sorted(written - seen)}"
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [(["--max-paths", "-1"], "--max-paths"), (["--max-paths", "5000"], "--max-paths"),
+     (["--seeds", "0"], "--seeds"), (["--repeats", "0"], "--repeats")],
+)  # fmt: skip
+def test_prediction_pair_refuses_bad_arguments_in_one_line(monkeypatch, capsys, args, field):
+    bench = _load(monkeypatch, "bench_prediction_pair")
+    with pytest.raises(SystemExit) as stop:
+        bench.main(args)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert field in err[-1] and "Traceback" not in "\n".join(err)
+    sys.modules.pop("_common", None)
