@@ -5,7 +5,16 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ctograph._kernels.nearest import ONE_BRUTE, kth_smallest_nb, nearest_goals_nb, nearest_one_nb
+from ctograph._kernels.nearest import (
+    FEW_CANDIDATES,
+    FEW_STRIDE,
+    NEAREST_BRUTE,
+    ONE_BRUTE,
+    _select_few_nb,
+    kth_smallest_nb,
+    nearest_goals_nb,
+    nearest_one_nb,
+)
 
 
 def _nearest_goals_brute(x, y, observers, max_moves):
@@ -85,3 +94,29 @@ def test_kth_smallest_is_what_np_partition_gives(values, data):
     got = kth_smallest_nb(values, values.shape[0], k, np.empty(values.shape[0]))
     want = np.partition(values, k)[k]
     assert got == want or (np.isnan(got) and np.isnan(want))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.integers(2, NEAREST_BRUTE),
+    st.integers(1, 40),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
+def test_branch_free_selection_settles_without_ties_and_is_exact(n, max_moves, ties, seed):
+    """The selection by a sampled cut (up to ``NEAREST_BRUTE`` goals) keeps the lexicographic
+    first ``max_moves`` by (distance, index); with distinct distances it settles whenever
+    its first cut takes in enough candidates and not too many, and where it gives up the
+    caller's quickselect decides."""
+    max_moves = min(max_moves, n - 1)
+    rng = np.random.default_rng(seed)
+    dist2 = rng.integers(0, 6, n).astype(float) if ties else rng.permutation(n) * 0.5
+    out = np.full(max_moves, -1, dtype=np.int64)
+    settled = _select_few_nb(dist2, n, max_moves, out, np.empty(n, np.int64), np.empty(n))
+    want = np.sort(np.lexsort((np.arange(n), dist2))[:max_moves])
+    if settled:
+        assert np.array_equal(out, want)
+    sample = np.sort(dist2[::FEW_STRIDE])
+    cut = sample[min(max_moves // FEW_STRIDE + 2, sample.shape[0]) - 1]
+    if not ties and max_moves <= np.count_nonzero(dist2 <= cut) <= FEW_CANDIDATES:
+        assert settled  # distinct distances, few enough candidates within the first cut

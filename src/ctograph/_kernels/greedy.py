@@ -178,15 +178,23 @@ class Points(NamedTuple):
 
 
 class Grid(NamedTuple):
-    """The points bucketed by (block, cell) of a uniform grid over the field."""
+    """The points bucketed by (block, cell) of a uniform grid over the field, in *strips*.
+
+    Strip s of a block holds the points of cell rows s - 1, s and s + 1, bucketed by the
+    cell column and, within a column, in point order; a point is in up to three strips,
+    and in its own row's strip it is at *home*. A lookup of the cells ``x0 .. x1`` of three
+    rows is then one range of the strip of the middle row. Taking the home entries of the
+    strips, strip after strip, gives every point once, bucketed by (block, row, column).
+    """
 
     cell: float  #: cell side, field units
     nx: int  #: cells along x
-    ny: int  #: cells along y
-    start: np.ndarray  #: (n_blocks * nx * ny + 1,) int64, bucket offsets into ``order``
-    order: np.ndarray  #: (P,) int64, point indices, bucket after bucket
-    x: np.ndarray  #: (P,) float64, the points' x in the order of ``order``, field units
-    y: np.ndarray  #: (P,) float64, their y (read in bucket order: no scattered loads)
+    ny: int  #: cells along y (and strips)
+    start: np.ndarray  #: (n_blocks * ny * nx + 1,) int64, offsets of (block, strip, column)
+    order: np.ndarray  #: (E,) int64, the entries' point indices, E <= 3 P
+    x: np.ndarray  #: (E,) float64, their x, field units (read in order: no scattered loads)
+    y: np.ndarray  #: (E,) float64, their y
+    home: np.ndarray  #: (E,) bool, whether the entry's strip is its point's own row
 
 
 class Goals(NamedTuple):
@@ -326,9 +334,20 @@ def span_nb(x, reach, cell, n):
     return lo, hi
 
 
+@inline
+def _span_scaled_nb(x, reach, inv_cell, n):
+    """:func:`span_nb` with the cells' reciprocal side, as :func:`grid_nb` places the points:
+    a product has a fifth of a quotient's latency, and it is on every lookup's path to its
+    first load. Rounding is monotone, so a point within ``reach`` of x is still in
+    ``lo .. hi``; only which cell a point on a cell boundary is in may differ."""
+    lo = min(max(np.int64(math.floor((x - reach) * inv_cell)), 0), n - 1)
+    hi = min(max(np.int64(math.floor((x + reach) * inv_cell)), 0), n - 1)
+    return lo, hi
+
+
 @jit
 def grid_nb(pts, n_blocks, width, height, sensor_range):
-    """Bucket the points by (block, grid cell): a counting sort, stable.
+    """Bucket the points by (block, strip, grid column): a counting sort, stable.
 
     Parameters
     ----------
@@ -337,7 +356,8 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     n_blocks : int
         Number of sample blocks.
     width, height, sensor_range : float
-        Field size and SR, field units (the cells: :func:`grid_shape_nb`).
+        Field size and SR, field units (the cells: :func:`grid_shape_nb`; points outside
+        the field go to the border cells).
 
     Returns
     -------
@@ -349,18 +369,32 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     n_points = px.shape[0]
     cell, nx, ny = grid_shape_nb(width, height, sensor_range)
     n_cells = nx * ny
-    keys = np.empty(n_points, dtype=np.int64)
+    inv_cell = 1.0 / cell  # as the lookups' (a product is cheaper than a quotient)
+    # entry 3 p + t: point p in strip (its row - 1 + t), if that strip exists
+    keys = np.full(3 * n_points, -1, dtype=np.int64)
     for p in range(n_points):
-        cx = min(max(np.int64(math.floor(px[p] / cell)), 0), nx - 1)
-        cy = min(max(np.int64(math.floor(py[p] / cell)), 0), ny - 1)
-        keys[p] = pb[p] * n_cells + cy * nx + cx
-    start, order = bucket_nb(keys, n_blocks * n_cells)
-    sorted_x = np.empty(n_points)
-    sorted_y = np.empty(n_points)
-    for i in range(n_points):
-        sorted_x[i] = px[order[i]]
-        sorted_y[i] = py[order[i]]
-    return Grid(cell, nx, ny, start, order, sorted_x, sorted_y)
+        cx = min(max(np.int64(math.floor(px[p] * inv_cell)), 0), nx - 1)
+        cy = min(max(np.int64(math.floor(py[p] * inv_cell)), 0), ny - 1)
+        key = pb[p] * n_cells + cy * nx + cx
+        if cy > 0:
+            keys[3 * p] = key - nx
+        keys[3 * p + 1] = key
+        if cy < ny - 1:
+            keys[3 * p + 2] = key + nx
+    start, entries = bucket_nb(keys, n_blocks * n_cells)
+    n_entries = entries.shape[0]
+    order = np.empty(n_entries, dtype=np.int64)
+    sorted_x = np.empty(n_entries)
+    sorted_y = np.empty(n_entries)
+    home = np.empty(n_entries, dtype=np.bool_)
+    for i in range(n_entries):
+        e = entries[i]
+        p = e // 3
+        order[i] = p
+        sorted_x[i] = px[p]
+        sorted_y[i] = py[p]
+        home[i] = e - 3 * p == 1
+    return Grid(cell, nx, ny, start, order, sorted_x, sorted_y, home)
 
 
 #: Up to this many items, :func:`close_pairs_nb` compares every pair instead.
@@ -610,6 +644,23 @@ def toward_arrived_nb(ox, oy, tx, ty, travelled):
     return ox + dx * f, oy + dy * f, False
 
 
+@inline
+def _legs_nb(sx, sy, tx, ty, travelled, qx, qy, there):
+    """:func:`toward_arrived_nb` for every move i: from (sx[i], sy[i]) toward (tx[i], ty[i]),
+    into ``qx``, ``qy`` and ``there`` (which may be ``sx`` and ``sy``). Without branches,
+    so that it compiles to vector instructions; the same operations, so the same points
+    bit for bit (the division by a zero distance is never the point taken)."""
+    for i in range(sx.shape[0]):
+        dx = tx[i] - sx[i]
+        dy = ty[i] - sy[i]
+        d = math.sqrt(dx * dx + dy * dy)
+        f = travelled / d
+        arrived = travelled >= d
+        qx[i] = tx[i] if arrived else sx[i] + dx * f
+        qy[i] = ty[i] if arrived else sy[i] + dy * f
+        there[i] = arrived
+
+
 @jit
 def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     """Per-window destinations of move c of observer k.
@@ -744,7 +795,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     n_windows = window_blocks.shape[0]
     n_goal = n_anchor + n_fixed
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    n_cells = nx * ny
+    inv_cell = 1.0 / cell
     # every goal's destination in the first window, by which the nearest are ranked (the
     # later windows' are worked out for the considered moves only: move_goals_nb)
     first_x = np.empty(n_goal)
@@ -789,11 +840,68 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     mstart = np.zeros(n_considered + 1, dtype=np.int64)
     bonus = np.zeros(n_considered, dtype=np.int64)
     buf = np.empty(max(1024, 2 * n_points), dtype=np.int64)
-    gx = np.empty(n_windows)
-    gy = np.empty(n_windows)
-    qx = np.empty(n_blocks)
-    qy = np.empty(n_blocks)
-    there = np.empty(n_blocks, dtype=np.bool_)
+    # each considered move's destination in every window (as move_goals_nb, written out:
+    # calling it costs 6 % of a run), its keep bonus, and where it flies from
+    gx = np.empty((n_windows, n_considered))
+    gy = np.empty((n_windows, n_considered))
+    sx = np.empty(n_considered)
+    sy = np.empty(n_considered)
+    for i_move in range(n_considered):
+        mv = considered[i_move]
+        k = mv // width
+        c = mv - k * width
+        if c < n_anchor:
+            a = first[c]
+            a2 = second[c]
+            for w in range(n_windows):
+                i = window_blocks[w] * n_targets
+                if a2 < 0:
+                    gx[w, i_move] = ax[i + a]
+                    gy[w, i_move] = ay[i + a]
+                else:
+                    gx[w, i_move] = 0.5 * (ax[i + a] + ax[i + a2])
+                    gy[w, i_move] = 0.5 * (ay[i + a] + ay[i + a2])
+        else:
+            if c < n_goal:
+                x = cx[c - n_anchor]
+                y = cy[c - n_anchor]
+            elif c == n_goal:
+                x = observers[k, 0]
+                y = observers[k, 1]
+            else:
+                x = destinations[k, 0]
+                y = destinations[k, 1]
+            for w in range(n_windows):
+                gx[w, i_move] = x
+                gy[w, i_move] = y
+        dx = gx[0, i_move] - destinations[k, 0]
+        dy = gy[0, i_move] - destinations[k, 1]
+        if dx * dx + dy * dy <= keep2:
+            bonus[i_move] = commit
+        sx[i_move] = observers[k, 0]
+        sy[i_move] = observers[k, 1]
+    # where each move's observer is at each block: window w (steps w P + 1 .. (w + 1) P)
+    # flies straight from where it began toward that window's destination. The windows and
+    # blocks are the same for every move, so each leg is one loop over the moves, which
+    # compiles to vector square roots and divisions (a move at a time, the legs' chain of
+    # them was a fifth of the cover lists' time).
+    qx = np.empty((n_blocks, n_considered))
+    qy = np.empty((n_blocks, n_considered))
+    there = np.empty((n_blocks, n_considered), dtype=np.bool_)
+    if not travel:
+        for b in range(n_blocks):
+            qx[b] = gx[0]
+            qy[b] = gy[0]
+            there[b] = True
+    else:
+        w = 0
+        for b in range(n_blocks):
+            while steps[b] > (w + 1) * period:
+                g = min(w, n_windows - 1)
+                _legs_nb(sx, sy, gx[g], gy[g], speed * period, sx, sy, there[b])
+                w += 1
+            g = min(w, n_windows - 1)
+            _legs_nb(sx, sy, gx[g], gy[g], speed * (steps[b] - w * period), qx[b], qy[b], there[b])
     # the points of each (goal, block) looked up at the goal's own place, in ``memo``, for
     # the goals of considered moves (``slot_of``: their rank, ascending; the rest have none)
     slot_of = np.full(n_goal, -1, dtype=np.int64)  # a used goal's rank among the used
@@ -812,72 +920,16 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     n_memo = 0
     n = 0
     for i_move in range(n_considered):
-        mv = considered[i_move]
-        k = mv // width
-        c = mv - k * width
+        c = considered[i_move] % width
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
             # grown to what the moves so far project for all of them, so that a large
             # world copies its lists about once (capped by every move covering every point)
             projected = min((n // (i_move + 1) + 1) * n_considered * 9 // 8,
                             n_considered * n_points)  # fmt: skip
             buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points, projected))
-        slot = -1
-        if c < n_goal:
-            slot = slot_of[c]
-            if c < n_anchor:  # as move_goals_nb (calling it, inlined, costs 6 % of a run)
-                a = first[c]
-                a2 = second[c]
-                for w in range(n_windows):
-                    i = window_blocks[w] * n_targets
-                    if a2 < 0:
-                        gx[w] = ax[i + a]
-                        gy[w] = ay[i + a]
-                    else:
-                        gx[w] = 0.5 * (ax[i + a] + ax[i + a2])
-                        gy[w] = 0.5 * (ay[i + a] + ay[i + a2])
-            else:
-                for w in range(n_windows):
-                    gx[w] = cx[c - n_anchor]
-                    gy[w] = cy[c - n_anchor]
-        else:
-            src = observers if c == n_goal else destinations
-            for w in range(n_windows):
-                gx[w] = src[k, 0]
-                gy[w] = src[k, 1]
-        dx = gx[0] - destinations[k, 0]
-        dy = gy[0] - destinations[k, 1]
-        if dx * dx + dy * dy <= keep2:
-            bonus[i_move] = commit
-        # where the observer is at each block: window w (steps w P + 1 .. (w + 1) P)
-        # flies straight from where it began toward that window's destination
-        if not travel:
-            for b in range(n_blocks):
-                qx[b] = gx[0]
-                qy[b] = gy[0]
-                there[b] = True
-        else:
-            sx = observers[k, 0]
-            sy = observers[k, 1]
-            w = 0
-            constant = c >= n_anchor  # the same destination in every window
-            for b in range(n_blocks):
-                if constant and b > 0 and there[b - 1]:
-                    # arrived at a fixed destination: it stays there (toward_nb from the
-                    # destination to itself returns it exactly)
-                    qx[b] = gx[0]
-                    qy[b] = gy[0]
-                    there[b] = True
-                    continue
-                while steps[b] > (w + 1) * period:
-                    g = min(w, n_windows - 1)
-                    sx, sy = toward_nb(sx, sy, gx[g], gy[g], speed * period)
-                    w += 1
-                g = min(w, n_windows - 1)
-                qx[b], qy[b], there[b] = toward_arrived_nb(
-                    sx, sy, gx[g], gy[g], speed * (steps[b] - w * period)
-                )  # fmt: skip
+        slot = slot_of[c] if c < n_goal else -1
         for b in range(n_blocks):
-            shared = c < n_goal and there[b]
+            shared = c < n_goal and there[b, i_move]
             if shared:
                 # at goal c's own place of block b, which depends on (c, b) only: the
                 # points there were looked up by an earlier observer, or are now
@@ -888,57 +940,34 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                         n += 1
                     continue
             first_point = n
-            x = qx[b]
-            y = qy[b]
-            x0, x1 = span_nb(x, span, cell, nx)
-            y0, y1 = span_nb(y, span, cell, ny)
-            # the cells x0 .. x1 of a row are one range of ``order``; each point is written
-            # always and kept if within SR: no branch to mispredict (``buf`` has room for
-            # every point after n). The indices are made unsigned (they are >= 0), so that
-            # numba emits no wraparound of negative ones: cover lists x1.05 on the base
-            # world, x1.15 on N 100, M 1,000, V 5,000.
-            row = b * n_cells + y0 * nx + x0
-            cells = x1 + 1 - x0
-            lo0 = start[row]
-            end0 = start[row + cells] - lo0
+            x = qx[b, i_move]
+            y = qy[b, i_move]
+            x0, x1 = _span_scaled_nb(x, span, inv_cell, nx)
+            y0, y1 = _span_scaled_nb(y, span, inv_cell, ny)
+            # the cells x0 .. x1 of up to three rows are one range of the middle row's strip;
+            # each entry is written always and kept if within SR: no branch to mispredict
+            # (``buf`` has room for every point after n). The indices are made unsigned
+            # (they are >= 0), so that numba emits no wraparound of negative ones.
             if y1 - y0 <= 2:
-                # up to three rows (nearly every lookup with cells of SR) as one loop over
-                # pos in [0, end2), row r's points at pos in [end_(r-1), end_r), index
-                # pos + lo_r - end_(r-1): the only unpredictable loop exit is the last row's
-                lo1 = lo0
-                lo2 = lo0
-                end1 = end0
-                end2 = end0
-                if y1 > y0:
-                    lo1 = start[row + nx]
-                    end1 = end0 + start[row + nx + cells] - lo1
-                    end2 = end1
-                    if y1 > y0 + 1:
-                        lo2 = start[row + 2 * nx]
-                        end2 = end1 + start[row + 2 * nx + cells] - lo2
-                shift1 = lo1 - end0
-                shift2 = lo2 - end1
-                for pos in range(end2):
-                    i = lo0 + pos
-                    if pos >= end0:
-                        i = shift1 + pos
-                    if pos >= end1:
-                        i = shift2 + pos
+                # (nearly every lookup with cells of SR; at the field's border the strip
+                # holds the rows there are)
+                row = (b * ny + min(y0 + 1, ny - 1)) * nx
+                for i in range(start[row + x0], start[row + x1 + 1]):
                     u = np.uint64(i)
                     dx = sorted_x[u] - x
                     dy = sorted_y[u] - y
                     buf[np.uint64(n)] = order[u]
                     n += np.int64(dx * dx + dy * dy <= r2)
             else:
+                # more rows (a place on a cell boundary): each row's points, at home
                 for yy in range(y0, y1 + 1):
-                    lo = start[b * n_cells + yy * nx + x0]
-                    hi = start[b * n_cells + yy * nx + x1 + 1]
-                    for i in range(lo, hi):
-                        u = np.uint64(i)
-                        dx = sorted_x[u] - x
-                        dy = sorted_y[u] - y
-                        buf[np.uint64(n)] = order[u]
-                        n += np.int64(dx * dx + dy * dy <= r2)
+                    row = (b * ny + yy) * nx
+                    for i in range(start[row + x0], start[row + x1 + 1]):
+                        if grid.home[i]:
+                            dx = sorted_x[i] - x
+                            dy = sorted_y[i] - y
+                            buf[n] = order[i]
+                            n += np.int64(dx * dx + dy * dy <= r2)
             if shared:
                 found = n - first_point
                 if n_memo + found > memo.shape[0]:
@@ -1287,9 +1316,9 @@ def uncovered_nb(grid, pts, count):
     ny = grid.ny * SEEK_SUBCELLS
     n_sorted = grid.order.shape[0]
     keys = np.full(n_sorted, -1, dtype=np.int64)
-    for i in range(n_sorted):
+    for i in range(n_sorted):  # the home entries: every point once, in (block, cell) order
         p = grid.order[i]
-        if count[p] == 0 and pts.pw[p] > 0:
+        if grid.home[i] and count[p] == 0 and pts.pw[p] > 0:
             cx = min(max(np.int64(math.floor(grid.x[i] / cell)), 0), nx - 1)
             cy = min(max(np.int64(math.floor(grid.y[i] / cell)), 0), ny - 1)
             keys[i] = cy * nx + cx

@@ -268,6 +268,65 @@ def _select_nearest_nb(dist2, index, n, max_moves, out, scratch):
     return cut
 
 
+#: :func:`_select_few_nb` samples every this many goals for its first cut.
+FEW_STRIDE = 4
+#: ... and ranks by counting up to this many candidates (a square of compares).
+FEW_CANDIDATES = 64
+
+
+@jit
+def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2):
+    """:func:`_select_nearest_nb` over ``dist2[:n]`` (every goal, finite), without branches
+    that depend on the distances, for a few hundred goals at most; False if it cannot
+    settle (then ``out`` is to be ignored).
+
+    The quickselect of :func:`_select_nearest_nb` mispredicts about every other comparison,
+    and on the base world (about 120 goals, 16 kept) cost 1.7 us an observer; this costs
+    0.5. A cut t is taken from a strided sample of the distances, as the value with at
+    most ``max_moves / FEW_STRIDE + 1`` smaller ones there (raised while fewer than
+    ``max_moves`` goals are within it); the goals with ``dist2 <= t``, which include every
+    goal kept, are compacted in index order, and each is kept if fewer than ``max_moves``
+    candidates are nearer. That gives ``max_moves`` goals unless distances tie at the
+    cut, where this returns False and the caller ranks them as before.
+    """
+    n_sample = (n + FEW_STRIDE - 1) // FEW_STRIDE
+    rank = np.empty(n_sample, dtype=np.int64)
+    for s in range(n_sample):
+        v = dist2[s * FEW_STRIDE]
+        r = 0
+        for s2 in range(n_sample):
+            r += dist2[s2 * FEW_STRIDE] < v
+        rank[s] = r
+    j = min(max_moves // FEW_STRIDE + 2, n_sample) - 1
+    while True:
+        cut = 0.0
+        for s in range(n_sample):
+            if rank[s] <= j:
+                cut = max(cut, dist2[s * FEW_STRIDE])
+        m = 0
+        for c in range(n):  # compaction: each goal written, kept if within the cut
+            candidates[m] = c
+            candidate_dist2[m] = dist2[c]
+            m += dist2[c] <= cut
+        if m >= max_moves or j >= n_sample - 1:
+            break
+        j += 2
+    if m < max_moves or m > FEW_CANDIDATES:
+        return False
+    kept = 0
+    for i in range(m):  # compaction in place (kept <= i): the distances stay as they are
+        v = candidate_dist2[i]
+        nearer = 0
+        for i2 in range(m):
+            nearer += candidate_dist2[i2] < v
+        candidates[kept] = candidates[i]
+        kept += nearer < max_moves
+    if kept != max_moves:
+        return False
+    out[:] = candidates[:max_moves]
+    return True
+
+
 @jit
 def nearest_goals_nb(x, y, observers, max_moves):
     """Each observer's ``max_moves`` nearest goals (ties to the lower index), exactly.
@@ -306,13 +365,15 @@ def nearest_goals_nb(x, y, observers, max_moves):
         if not (math.isfinite(x[c]) and math.isfinite(y[c])):
             finite = False
     if n_goal <= NEAREST_BRUTE or not finite:
-        for c in range(n_goal):
-            index[c] = c
         for k in range(n_obs):
             for c in range(n_goal):
                 dx = x[c] - observers[k, 0]
                 dy = y[c] - observers[k, 1]
                 dist2[c] = dx * dx + dy * dy
+            if finite and _select_few_nb(dist2, n_goal, max_moves, out[k], index, scratch):
+                continue
+            for c in range(n_goal):
+                index[c] = c
             _select_nearest_nb(dist2, index, n_goal, max_moves, out[k], scratch)
         return out
     x_lo, y_lo, cell, nx, ny, start, order = item_grid_nb(x, y)
