@@ -53,9 +53,8 @@ Steps of one call:
 4. **Cover lists.** For each move, the predicted points within SR of the
    observer at each block (``travel``: where the flight has got to; else as
    if it were at the first destination at once), found on a uniform
-   :class:`Grid`, for the considered moves only. Where an observer is at a
-   goal's own place of a block (it has arrived), the points there are looked
-   up once per (goal, block) and shared by every observer that is there.
+   :class:`Grid` of three-row strips (one range of entries a lookup), for the
+   considered moves only.
 5. **Greedy.** Repeatedly give a not yet served observer the move of largest
    marginal gain (first in (observer, move) order among equals), until all
    have one or none gains. Gains are kept exact through an inverse index.
@@ -633,21 +632,9 @@ def toward_nb(ox, oy, tx, ty, travelled):
 
 
 @inline
-def toward_arrived_nb(ox, oy, tx, ty, travelled):
-    """:func:`toward_nb`, and whether it got there (then the point is exactly (tx, ty))."""
-    dx = tx - ox
-    dy = ty - oy
-    d = math.sqrt(dx * dx + dy * dy)
-    if travelled >= d:
-        return tx, ty, True
-    f = travelled / d
-    return ox + dx * f, oy + dy * f, False
-
-
-@inline
-def _legs_nb(sx, sy, tx, ty, travelled, qx, qy, there):
-    """:func:`toward_arrived_nb` for every move i: from (sx[i], sy[i]) toward (tx[i], ty[i]),
-    into ``qx``, ``qy`` and ``there`` (which may be ``sx`` and ``sy``). Without branches,
+def _legs_nb(sx, sy, tx, ty, travelled, qx, qy):
+    """:func:`toward_nb` for every move i: from (sx[i], sy[i]) toward (tx[i], ty[i]) into
+    ``qx`` and ``qy`` (which may be ``sx`` and ``sy``). Without branches,
     so that it compiles to vector instructions; the same operations, so the same points
     bit for bit (the division by a zero distance is never the point taken)."""
     for i in range(sx.shape[0]):
@@ -658,7 +645,6 @@ def _legs_nb(sx, sy, tx, ty, travelled, qx, qy, there):
         arrived = travelled >= d
         qx[i] = tx[i] if arrived else sx[i] + dx * f
         qy[i] = ty[i] if arrived else sy[i] + dy * f
-        there[i] = arrived
 
 
 @jit
@@ -887,59 +873,31 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     # them was a fifth of the cover lists' time).
     qx = np.empty((n_blocks, n_considered))
     qy = np.empty((n_blocks, n_considered))
-    there = np.empty((n_blocks, n_considered), dtype=np.bool_)
     if not travel:
         for b in range(n_blocks):
             qx[b] = gx[0]
             qy[b] = gy[0]
-            there[b] = True
     else:
         w = 0
         for b in range(n_blocks):
             while steps[b] > (w + 1) * period:
                 g = min(w, n_windows - 1)
-                _legs_nb(sx, sy, gx[g], gy[g], speed * period, sx, sy, there[b])
+                _legs_nb(sx, sy, gx[g], gy[g], speed * period, sx, sy)
                 w += 1
             g = min(w, n_windows - 1)
-            _legs_nb(sx, sy, gx[g], gy[g], speed * (steps[b] - w * period), qx[b], qy[b], there[b])
-    # the points of each (goal, block) looked up at the goal's own place, in ``memo``, for
-    # the goals of considered moves (``slot_of``: their rank, ascending; the rest have none)
-    slot_of = np.full(n_goal, -1, dtype=np.int64)  # a used goal's rank among the used
-    for i_move in range(n_considered):
-        c = considered[i_move] % width
-        if c < n_goal:
-            slot_of[c] = 0
-    n_used = 0
-    for c in range(n_goal):
-        if slot_of[c] == 0:
-            slot_of[c] = n_used
-            n_used += 1
-    memo_start = np.full(n_used * n_blocks, -1, dtype=np.int64)
-    memo_end = np.empty(n_used * n_blocks, dtype=np.int64)
-    memo = np.empty(max(1024, n_points), dtype=np.int64)
-    n_memo = 0
+            _legs_nb(sx, sy, gx[g], gy[g], speed * (steps[b] - w * period), qx[b], qy[b])
+    # (each (move, block) is looked up anew: the points of a goal's own place, kept for the
+    # observers that arrive there after the first, cost more to keep and copy than to find
+    # again: cover lists x1.3 on the base world, x1.7 on N 100, M 1,000, V 5,000)
     n = 0
     for i_move in range(n_considered):
-        c = considered[i_move] % width
         if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
             # grown to what the moves so far project for all of them, so that a large
             # world copies its lists about once (capped by every move covering every point)
             projected = min((n // (i_move + 1) + 1) * n_considered * 9 // 8,
                             n_considered * n_points)  # fmt: skip
             buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points, projected))
-        slot = slot_of[c] if c < n_goal else -1
         for b in range(n_blocks):
-            shared = c < n_goal and there[b, i_move]
-            if shared:
-                # at goal c's own place of block b, which depends on (c, b) only: the
-                # points there were looked up by an earlier observer, or are now
-                key = slot * n_blocks + b
-                if memo_start[key] >= 0:
-                    for i in range(memo_start[key], memo_end[key]):
-                        buf[n] = memo[i]
-                        n += 1
-                    continue
-            first_point = n
             x = qx[b, i_move]
             y = qy[b, i_move]
             x0, x1 = _span_scaled_nb(x, span, inv_cell, nx)
@@ -968,15 +926,6 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                             dy = sorted_y[i] - y
                             buf[n] = order[i]
                             n += np.int64(dx * dx + dy * dy <= r2)
-            if shared:
-                found = n - first_point
-                if n_memo + found > memo.shape[0]:
-                    memo = grown_nb(memo, n_memo, max(2 * memo.shape[0], n_memo + found))
-                memo_start[key] = n_memo
-                for i in range(first_point, n):
-                    memo[n_memo] = buf[i]
-                    n_memo += 1
-                memo_end[key] = n_memo
         mstart[i_move + 1] = n
     return mstart, buf[:n], bonus, ostart, considered[:n_considered]
 
