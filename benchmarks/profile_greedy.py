@@ -107,11 +107,11 @@ def _stages_nb(params, obs, dest, prev, nxt, offset, length, decisions, graph, r
         c4 = cycles_nb()
         n_goal = first.shape[0] + cx.shape[0]
         chosen = np.empty(observers.shape[0], dtype=np.int64)
-        K.greedy_nb(mstart, mpts, bonus, pts.pw, n_goal + 2, ostart, considered, chosen)
+        total = K.greedy_nb(mstart, mpts, bonus, pts.pw, n_goal + 2, ostart, considered, chosen)
         c5 = cycles_nb()
         count = K.local_search_nb(mstart, mpts, bonus, pts.pw, n_goal + 2, n_goal, ostart,
                                   considered, params.local_sweeps, params.swap_sweeps,
-                                  chosen)  # fmt: skip
+                                  chosen, total)  # fmt: skip
         c6 = cycles_nb()
         _idle_nb(params, observers, destinations, goals, pts, grid, r2, chosen, count,
                  (mstart, mpts, ostart, considered), outs[i])  # fmt: skip

@@ -93,6 +93,9 @@ QUANT = 65536.0
 WEIGHT_QUANT = 64
 #: Grid cell size in units of SR (points within SR of a place are looked up on it).
 CELL_PER_RANGE = 1.0
+#: Columns of a cover-list strip per grid cell: a lookup scans a width of 2 SR and a bit
+#: over columns of SR / 4 (2.25 SR) instead of 3 SR over cells of SR.
+STRIP_COLUMNS = 4
 #: Relative margin of the grid lookup's reach over SR (far above rounding error).
 SPAN_MARGIN = 1e-9
 
@@ -177,19 +180,20 @@ class Points(NamedTuple):
 
 
 class Grid(NamedTuple):
-    """The points bucketed by (block, cell) of a uniform grid over the field, in *strips*.
+    """The points bucketed by (block, row, column) of a uniform grid over the field, in
+    *strips*.
 
-    Strip s of a block holds the points of cell rows s - 1, s and s + 1, bucketed by the
-    cell column and, within a column, in point order; a point is in up to three strips,
-    and in its own row's strip it is at *home*. A lookup of the cells ``x0 .. x1`` of three
-    rows is then one range of the strip of the middle row. Taking the home entries of the
-    strips, strip after strip, gives every point once, bucketed by (block, row, column).
+    The grid has square cells of side ``cell``; strip s of a block holds the points of cell
+    rows s - 1, s and s + 1, bucketed by columns ``STRIP_COLUMNS`` times narrower than a
+    cell and, within a column, in point order. A point is in up to three strips, and in
+    its own row's strip it is at *home*. A lookup of the columns ``x0 .. x1`` of three rows
+    is then one range of the strip of the middle row.
     """
 
     cell: float  #: cell side, field units
     nx: int  #: cells along x
     ny: int  #: cells along y (and strips)
-    start: np.ndarray  #: (n_blocks * ny * nx + 1,) int64, offsets of (block, strip, column)
+    start: np.ndarray  #: (n_blocks * ny * nx * STRIP_COLUMNS + 1,) int64, bucket offsets
     order: np.ndarray  #: (E,) int64, the entries' point indices, E <= 3 P
     x: np.ndarray  #: (E,) float64, their x, field units (read in order: no scattered loads)
     y: np.ndarray  #: (E,) float64, their y
@@ -367,20 +371,23 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     pb = pts.pb
     n_points = px.shape[0]
     cell, nx, ny = grid_shape_nb(width, height, sensor_range)
-    n_cells = nx * ny
-    inv_cell = 1.0 / cell  # as the lookups' (a product is cheaper than a quotient)
+    n_columns = nx * STRIP_COLUMNS
+    n_buckets = ny * n_columns
+    # as the lookups' (a product is cheaper than a quotient)
+    inv_cell = 1.0 / cell
+    inv_column = STRIP_COLUMNS / cell
     # entry 3 p + t: point p in strip (its row - 1 + t), if that strip exists
     keys = np.full(3 * n_points, -1, dtype=np.int64)
     for p in range(n_points):
-        cx = min(max(np.int64(math.floor(px[p] * inv_cell)), 0), nx - 1)
+        cx = min(max(np.int64(math.floor(px[p] * inv_column)), 0), n_columns - 1)
         cy = min(max(np.int64(math.floor(py[p] * inv_cell)), 0), ny - 1)
-        key = pb[p] * n_cells + cy * nx + cx
+        key = pb[p] * n_buckets + cy * n_columns + cx
         if cy > 0:
-            keys[3 * p] = key - nx
+            keys[3 * p] = key - n_columns
         keys[3 * p + 1] = key
         if cy < ny - 1:
-            keys[3 * p + 2] = key + nx
-    start, entries = bucket_nb(keys, n_blocks * n_cells)
+            keys[3 * p + 2] = key + n_columns
+    start, entries = bucket_nb(keys, n_blocks * n_buckets)
     n_entries = entries.shape[0]
     order = np.empty(n_entries, dtype=np.int64)
     sorted_x = np.empty(n_entries)
@@ -781,7 +788,9 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     n_windows = window_blocks.shape[0]
     n_goal = n_anchor + n_fixed
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    inv_cell = 1.0 / cell
+    inv_cell = 1.0 / cell  # as grid_nb's
+    inv_column = STRIP_COLUMNS / cell
+    n_columns = nx * STRIP_COLUMNS
     # every goal's destination in the first window, by which the nearest are ranked (the
     # later windows' are worked out for the considered moves only: move_goals_nb)
     first_x = np.empty(n_goal)
@@ -832,10 +841,11 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     gy = np.empty((n_windows, n_considered))
     sx = np.empty(n_considered)
     sy = np.empty(n_considered)
+    k = 0
     for i_move in range(n_considered):
-        mv = considered[i_move]
-        k = mv // width
-        c = mv - k * width
+        while i_move >= ostart[k + 1]:  # observer after observer (no division a move)
+            k += 1
+        c = considered[i_move] - k * width
         if c < n_anchor:
             a = first[c]
             a2 = second[c]
@@ -900,7 +910,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
         for b in range(n_blocks):
             x = qx[b, i_move]
             y = qy[b, i_move]
-            x0, x1 = _span_scaled_nb(x, span, inv_cell, nx)
+            x0, x1 = _span_scaled_nb(x, span, inv_column, n_columns)
             y0, y1 = _span_scaled_nb(y, span, inv_cell, ny)
             # the cells x0 .. x1 of up to three rows are one range of the middle row's strip;
             # each entry is written always and kept if within SR: no branch to mispredict
@@ -909,7 +919,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             if y1 - y0 <= 2:
                 # (nearly every lookup with cells of SR; at the field's border the strip
                 # holds the rows there are)
-                row = (b * ny + min(y0 + 1, ny - 1)) * nx
+                row = (b * ny + min(y0 + 1, ny - 1)) * n_columns
                 for i in range(start[row + x0], start[row + x1 + 1]):
                     u = np.uint64(i)
                     dx = sorted_x[u] - x
@@ -919,7 +929,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
             else:
                 # more rows (a place on a cell boundary): each row's points, at home
                 for yy in range(y0, y1 + 1):
-                    row = (b * ny + yy) * nx
+                    row = (b * ny + yy) * n_columns
                     for i in range(start[row + x0], start[row + x1 + 1]):
                         if grid.home[i]:
                             dx = sorted_x[i] - x
@@ -963,13 +973,14 @@ def greedy_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
 
     :func:`greedy_eager_nb` and :func:`greedy_lazy_nb` make the same choice;
     the lazy one is used from ``LAZY_POINTS_PER_OBSERVER`` points per observer,
-    where each choice changes the gains of few moves.
+    where each choice changes the gains of few moves. Both return each move's
+    total weight (the sum over its points, its gain before any choice), an upper
+    bound of its gain for :func:`local_search_nb`.
     """
     n_obs = ostart.shape[0] - 1
     if pw.shape[0] >= LAZY_POINTS_PER_OBSERVER * n_obs:
-        greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen)
-    else:
-        greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen)
+        return greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen)
+    return greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen)
 
 
 @jit
@@ -997,6 +1008,7 @@ def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
             imoves[fill[p]] = i_move
             fill[p] += 1
         gain[i_move] = g
+    total = gain.copy()
     covered = np.zeros(n_points, dtype=np.bool_)
     chosen[:] = -1
     for _ in range(n_obs):
@@ -1023,6 +1035,7 @@ def greedy_eager_nb(mstart, mpts, bonus, pw, width, ostart, considered, chosen):
             covered[p] = True
             for q in range(istart[p], istart[p + 1]):
                 gain[imoves[q]] -= pw[p]
+    return total
 
 
 @jit
@@ -1043,11 +1056,13 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
     value = np.empty(n_considered, dtype=np.int64)
     stamp = np.zeros(n_considered, dtype=np.int64)  # moves chosen when its value was worked out
     heap = np.empty(n_considered, dtype=np.int64)
+    total = np.empty(n_considered, dtype=np.int64)
     size = 0
     for i_move in range(n_considered):
         g = 0
         for i in range(mstart[i_move], mstart[i_move + 1]):
             g += pw[_cover_point(mpts, i)]
+        total[i_move] = g
         if g > 0:
             value[i_move] = g + bonus[i_move]
             heap[size] = i_move
@@ -1079,6 +1094,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
         size -= 1  # chosen, of a served observer, or without gain: out of the heap
         heap[0] = heap[size]
         _sift_down_nb(heap, size, 0, value)
+    return total
 
 
 @inline
@@ -1116,7 +1132,7 @@ def add_nb(mstart, mpts, pw, count, mv, step):
 
 @jit
 def local_search_nb(
-    mstart, mpts, bonus, pw, width, n_goal, ostart, considered, sweeps, swaps, chosen,
+    mstart, mpts, bonus, pw, width, n_goal, ostart, considered, sweeps, swaps, chosen, total,
 ):  # fmt: skip
     """Improve ``chosen`` in place; returns the (n_points,) int64 count of chosen moves per point.
 
@@ -1128,7 +1144,10 @@ def local_search_nb(
     if both exchanged moves are considered and the two add strictly more so
     (each valued as added after the other observers, k1's first). Observer
     k's considered moves are ``considered[ostart[k]:ostart[k + 1]]``, as
-    returned by :func:`covers_nb`, which the per-move arrays follow.
+    returned by :func:`covers_nb`, which the per-move arrays follow; ``total`` is
+    each move's total weight (from :func:`greedy_nb`): a move whose total and bonus
+    do not exceed the best value so far cannot add more, and is not counted
+    (local search x1.2 on the base world).
     """
     n_obs = ostart.shape[0] - 1
     count = np.zeros(pw.shape[0], dtype=np.int64)
@@ -1148,6 +1167,8 @@ def local_search_nb(
             best = at[k]
             best_gain = current
             for i_move in range(ostart[k], ostart[k + 1]):
+                if total[i_move] + bonus[i_move] <= best_gain:
+                    continue
                 g = 0
                 for i in range(mstart[i_move], mstart[i_move + 1]):
                     p = _cover_point(mpts, i)
@@ -1263,27 +1284,23 @@ def uncovered_nb(grid, pts, count):
     cell = grid.cell / SEEK_SUBCELLS
     nx = grid.nx * SEEK_SUBCELLS
     ny = grid.ny * SEEK_SUBCELLS
-    n_sorted = grid.order.shape[0]
-    keys = np.full(n_sorted, -1, dtype=np.int64)
-    for i in range(n_sorted):  # the home entries: every point once, in (block, cell) order
-        p = grid.order[i]
-        if grid.home[i] and count[p] == 0 and pts.pw[p] > 0:
-            cx = min(max(np.int64(math.floor(grid.x[i] / cell)), 0), nx - 1)
-            cy = min(max(np.int64(math.floor(grid.y[i] / cell)), 0), ny - 1)
-            keys[i] = cy * nx + cx
-    start, order = bucket_nb(keys, nx * ny)
-    n = order.shape[0]
-    point = np.empty(n, dtype=np.int64)
+    n_points = pts.px.shape[0]
+    keys = np.full(n_points, -1, dtype=np.int64)
+    for p in range(n_points):
+        if count[p] == 0 and pts.pw[p] > 0:
+            cx = min(max(np.int64(math.floor(pts.px[p] / cell)), 0), nx - 1)
+            cy = min(max(np.int64(math.floor(pts.py[p] / cell)), 0), ny - 1)
+            keys[p] = cy * nx + cx
+    point_start, point = bucket_nb(keys, nx * ny)  # each cell's points in point order
+    n = point.shape[0]
     x = np.empty(n)
     y = np.empty(n)
     w = np.empty(n, dtype=np.int64)
     for j in range(n):
-        i = order[j]
-        point[j] = grid.order[i]
-        x[j] = grid.x[i]
-        y[j] = grid.y[i]
+        x[j] = pts.px[point[j]]
+        y[j] = pts.py[point[j]]
         w[j] = pts.pw[point[j]]
-    return Uncovered(cell, nx, ny, start, point, x, y, w)
+    return Uncovered(cell, nx, ny, point_start, point, x, y, w)
 
 
 @inline
@@ -1497,10 +1514,10 @@ def plan_points_nb(params, observers, destinations, pts, ax, ay, n_targets, rule
     )
     width_moves = n_anchor + n_fixed + 2
     chosen = np.empty(n_obs, dtype=np.int64)
-    greedy_nb(mstart, mpts, bonus, pw, width_moves, ostart, considered, chosen)
+    total = greedy_nb(mstart, mpts, bonus, pw, width_moves, ostart, considered, chosen)
     count = local_search_nb(
         mstart, mpts, bonus, pw, width_moves, n_anchor + n_fixed, ostart, considered,
-        params.local_sweeps, params.swap_sweeps, chosen,
+        params.local_sweeps, params.swap_sweeps, chosen, total,
     )  # fmt: skip
 
     idle = np.zeros(n_obs, dtype=np.bool_)
