@@ -84,7 +84,8 @@ from ctograph._kernels.prediction import (
     default_limits,
     effective_kind,
     empty_predicted,
-    predict_turns_nb,
+    frontier_nb,
+    predict_turns_into_nb,
 )
 
 #: Integer weight of probability 1 (probabilities are quantised to multiples of 1 / QUANT).
@@ -289,9 +290,12 @@ def collect_points_nb(params, targets, graph, rules, pts, ax, ay, traffic):
     ocount = pred.count
     n = 0
     kind = effective_kind(params.predictor, traffic)
+    work = frontier_nb(limits, kind, graph.indptr)  # one workspace for every block
     for b in range(steps.shape[0]):
         distance = rules.target_speed * steps[b]
-        predict_turns_nb(graph, targets, distance, rules.u_turns, limits, pred, kind, traffic, 0)
+        # only each target's count rows are read below: no padding
+        predict_turns_into_nb(graph, targets, distance, rules.u_turns, limits, pred, kind,
+                              traffic, 0, work, False)  # fmt: skip
         for j in range(m):
             sq = 0.0
             sx = 0.0

@@ -122,6 +122,26 @@ class Predicted(NamedTuple):
     exact: np.ndarray  #: (M,) bool, whether the kept points are certainly a most-likely set
 
 
+class Frontier(NamedTuple):
+    """Workspace of the search (:func:`frontier_nb`): node slots of partial paths (the
+    ``n_*`` arrays, ``max_frontier`` each), the run or heap ``order``, the ``free`` list,
+    and ``q``, room for one vertex's turn weights. Allocated once and reused for every
+    target, and by a caller that predicts several distances, for every call."""
+
+    order: np.ndarray  #: int64, the sorted run (3 max_frontier + 3) or the heap (max_frontier)
+    free: np.ndarray  #: int64, released slots
+    n_prev: np.ndarray  #: int64, a partial path's edge u -> v: u
+    n_next: np.ndarray  #: int64, v
+    n_len: np.ndarray  #: float64, the edge's length, field units
+    n_off: np.ndarray  #: float64, offset from u, field units
+    n_rem: np.ndarray  #: float64, distance still to travel, field units
+    n_prob: np.ndarray  #: float64, probability
+    n_seq: np.ndarray  #: int64, creation sequence (ties)
+    n_goal: np.ndarray  #: int64, ORACLE: the trip's goal
+    n_pace: np.ndarray  #: float64, pace on the edge
+    q: np.ndarray  #: float64, turn weights at one vertex (empty under UNIFORM)
+
+
 #: Predictors (docs/traffic.md): how a predicted path turns at a vertex.
 #: UNIFORM: every allowed turn alike (the random walk's true model: the paper's prediction);
 #: LEARNED: Dirichlet posterior of the turns seen per (vertex, arriving edge)
@@ -511,6 +531,33 @@ def predict_states_nb(graph, targets, distance, u_turns, limits, out):
 
 
 @jit
+def frontier_nb(limits, kind, indptr):
+    """A :class:`Frontier` for ``limits`` (and, unless ``kind`` is UNIFORM, room for the
+    turn weights of the widest vertex of the graph whose CSR offsets are ``indptr``)."""
+    max_frontier = limits.max_frontier
+    sorted_run = max_frontier <= SORTED_FRONTIER
+    widest = 0
+    if kind != UNIFORM:
+        widest = 1
+        for vertex in range(indptr.shape[0] - 1):
+            widest = max(widest, indptr[vertex + 1] - indptr[vertex])
+    return Frontier(
+        np.empty(3 * max_frontier + 3 if sorted_run else max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.float64),
+        np.empty(max_frontier, dtype=np.float64),
+        np.empty(max_frontier, dtype=np.float64),
+        np.empty(max_frontier, dtype=np.float64),
+        np.empty(max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.int64),
+        np.empty(max_frontier, dtype=np.float64),
+        np.empty(widest, dtype=np.float64),
+    )
+
+
+@jit
 def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traffic, j0):
     """Predicted points, their edge states and diagnostics, for M targets.
 
@@ -518,6 +565,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     out.count[j]`` of the per-point outputs, most likely first; the unused rows
     of its block are filled with ``prob = 0``, ``xy = offset = nan`` and
     ``prev = next = -1``. Input is assumed valid (see ``prediction.predict``).
+    The search itself is :func:`predict_turns_into_nb`, with its own workspace.
 
     Parameters
     ----------
@@ -552,6 +600,60 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     j0 : int
         Index of ``targets``' first target in ``traffic.goal`` (a block of targets).
     """
+    work = frontier_nb(limits, kind, graph.indptr)
+    predict_turns_into_nb(
+        graph, targets, distance, u_turns, limits, out, kind, traffic, j0, work, True
+    )
+
+
+@jit
+def predict_turns_into_nb(
+    graph, targets, distance, u_turns, limits, out, kind, traffic, j0, work, pad,
+):  # fmt: skip
+    """:func:`predict_turns_nb` in a given workspace; ``pad`` whether to fill the unused rows.
+
+    A caller that predicts several distances (``_kernels.greedy.collect_points_nb``, one
+    per sample block) allocates ``work`` (:func:`frontier_nb`) once, and one that reads
+    only each target's ``count`` rows leaves the padding out: at the base configuration
+    those were a third of a plan's prediction.
+
+    Parameters
+    ----------
+    graph : Graph
+        The road graph in CSR form (:class:`ctograph._kernels.state.Graph`).
+    targets : TargetState
+        The M targets' edge states u -> v at offset s (``prev``, ``next``,
+        ``offset``, ``length``; ``decisions`` is not read).
+    distance : float
+        Distance every target travels, >= 0, field units (RV * h); on roads with
+        speeds (ORACLE with ``Traffic.pace``, LEARNED with ``Traffic.pace_n``) the
+        time budget of h steps, as distance at RV: on the edge of slot e a path
+        covers ``pace_e`` of it (:func:`pace_of`), the arithmetic of
+        ``_kernels.traffic.cross_trip_timed_nb``.
+    u_turns : bool
+        Whether a target may turn back at a vertex of degree > 1.
+    limits : Limits
+        ``max_paths`` (>= 1) points kept per target, ``max_frontier`` (>= 1)
+        partial paths held at once, ``max_expansions`` (>= 0) expansions per
+        target after which each partial path taken out is followed along its
+        first allowed choices to a single leaf.
+    out : Predicted
+        Written: arrays of ``M * max_paths`` rows per point and M per target
+        (see :class:`Predicted` for shapes and units).
+    kind : int
+        UNIFORM, LEARNED or ORACLE (see :func:`effective_kind`): how paths turn.
+        UNIFORM is the paper's prediction, bit for bit; the others weigh each
+        turn by :func:`turn_weights_nb`, skip turns of probability 0, and
+        follow the most likely turn (the first among equals) once over budget.
+    traffic : Traffic
+        The run's traffic record (read for LEARNED and ORACLE).
+    j0 : int
+        Index of ``targets``' first target in ``traffic.goal`` (a block of targets).
+    work : Frontier
+        The workspace, for ``limits`` and ``kind`` (:func:`frontier_nb`).
+    pad : bool
+        Whether each target's unused rows are filled as padding.
+    """
     xy = graph.xy
     indptr = graph.indptr
     indices = graph.indices
@@ -574,27 +676,22 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     # The frontier: node slots holding partial paths (the n_* fields), in the sorted run
     # ``order[lo:hi]`` or the min-max heap ``order[:size]`` (module docstring), so that
     # both the path to expand and the one to discard are found at once. ``free`` lists
-    # released slots. Workspace is allocated once, reused per target.
+    # released slots. The workspace is reused per target.
     n_targets = prev.shape[0]
     sorted_run = max_frontier <= SORTED_FRONTIER
-    order = np.empty(3 * max_frontier + 3 if sorted_run else max_frontier, dtype=np.int64)
-    free = np.empty(max_frontier, dtype=np.int64)
-    n_prev = np.empty(max_frontier, dtype=np.int64)
-    n_next = np.empty(max_frontier, dtype=np.int64)
-    n_len = np.empty(max_frontier, dtype=np.float64)
-    n_off = np.empty(max_frontier, dtype=np.float64)
-    n_rem = np.empty(max_frontier, dtype=np.float64)
-    n_prob = np.empty(max_frontier, dtype=np.float64)
-    n_seq = np.empty(max_frontier, dtype=np.int64)
-    n_goal = np.empty(max_frontier, dtype=np.int64)
-    n_pace = np.empty(max_frontier, dtype=np.float64)
+    order = work.order
+    free = work.free
+    n_prev = work.n_prev
+    n_next = work.n_next
+    n_len = work.n_len
+    n_off = work.n_off
+    n_rem = work.n_rem
+    n_prob = work.n_prob
+    n_seq = work.n_seq
+    n_goal = work.n_goal
+    n_pace = work.n_pace
     timed = is_timed(kind, traffic)
-    q = np.empty(0)
-    if kind != UNIFORM:
-        widest = 1
-        for vertex in range(indptr.shape[0] - 1):
-            widest = max(widest, indptr[vertex + 1] - indptr[vertex])
-        q = np.empty(widest)
+    q = work.q
     for j in range(n_targets):
         base = j * max_paths
         pace = 1.0
@@ -610,12 +707,14 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
             out_count[j] = 1
             out_mass[j] = 1.0
             out_exact[j] = True
-            _pad(out, base + 1, base + max_paths)
+            if pad:
+                _pad(out, base + 1, base + max_paths)
             continue
         if kind == UNIFORM and not timed and max_expansions >= 1:
             count = _one_turn_nb(graph, targets, j, distance, u_turns, limits, out)
             if count > 0:
-                _pad(out, base + count, base + max_paths)
+                if pad:
+                    _pad(out, base + count, base + max_paths)
                 continue
         # the root: the target itself, with everything still to travel
         n_prev[0] = prev[j]
@@ -780,7 +879,8 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
         out_count[j] = count
         out_mass[j] = mass
         out_exact[j] = exact
-        _pad(out, base + count, base + max_paths)
+        if pad:
+            _pad(out, base + count, base + max_paths)
 
 
 @jit
@@ -876,6 +976,7 @@ def predict_packed_turns_nb(
     block = min(PACK_BLOCK, n)
     limits = default_limits(max_paths)
     b = empty_predicted(block, max_paths)
+    work = frontier_nb(limits, kind, graph.indptr)
     cursor = 0
     for lo in range(0, n, block):
         hi = min(lo + block, n)
@@ -886,7 +987,9 @@ def predict_packed_turns_nb(
             targets.length[lo:hi],
             targets.decisions[lo:hi],
         )
-        predict_turns_nb(graph, part, distance, u_turns, limits, b, kind, traffic, lo)
+        # only each target's count rows are read: no padding
+        predict_turns_into_nb(graph, part, distance, u_turns, limits, b, kind, traffic, lo, work,
+                              False)  # fmt: skip
         b_xy = b.xy
         b_prob = b.prob
         b_count = b.count
