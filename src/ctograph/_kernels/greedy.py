@@ -380,30 +380,43 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     # as the lookups' (a product is cheaper than a quotient)
     inv_cell = 1.0 / cell
     inv_column = STRIP_COLUMNS / cell
-    # entry 3 p + t: point p in strip (its row - 1 + t), if that strip exists
-    keys = np.full(3 * n_points, -1, dtype=np.int64)
+    # a counting sort of the entries (point p in the strips of rows cy - 1, cy, cy + 1 that
+    # exist), written in point order: within a bucket, ascending p
+    own = np.empty(n_points, dtype=np.int64)  # p's bucket in its own row's strip
+    own_row = np.empty(n_points, dtype=np.int64)
+    start = np.zeros(n_blocks * n_buckets + 1, dtype=np.int64)
     for p in range(n_points):
         cx = min(max(np.int64(math.floor(px[p] * inv_column)), 0), n_columns - 1)
         cy = min(max(np.int64(math.floor(py[p] * inv_cell)), 0), ny - 1)
         key = pb[p] * n_buckets + cy * n_columns + cx
+        own[p] = key
+        own_row[p] = cy
         if cy > 0:
-            keys[3 * p] = key - n_columns
-        keys[3 * p + 1] = key
+            start[key - n_columns + 1] += 1
+        start[key + 1] += 1
         if cy < ny - 1:
-            keys[3 * p + 2] = key + n_columns
-    start, entries = bucket_nb(keys, n_blocks * n_buckets)
-    n_entries = entries.shape[0]
+            start[key + n_columns + 1] += 1
+    for k in range(n_blocks * n_buckets):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    n_entries = start[n_blocks * n_buckets]
     order = np.empty(n_entries, dtype=np.int64)
     sorted_x = np.empty(n_entries)
     sorted_y = np.empty(n_entries)
     home = np.empty(n_entries, dtype=np.bool_)
-    for i in range(n_entries):
-        e = entries[i]
-        p = e // 3
-        order[i] = p
-        sorted_x[i] = px[p]
-        sorted_y[i] = py[p]
-        home[i] = e - 3 * p == 1
+    for p in range(n_points):
+        key = own[p]
+        cy = own_row[p]
+        for t in range(3):
+            if (t == 0 and cy == 0) or (t == 2 and cy == ny - 1):
+                continue  # no strip above the first row or below the last
+            k = key + (t - 1) * n_columns
+            i = fill[k]
+            fill[k] += 1
+            order[i] = p
+            sorted_x[i] = px[p]
+            sorted_y[i] = py[p]
+            home[i] = t == 1
     return Grid(cell, nx, ny, start, order, sorted_x, sorted_y, home)
 
 
