@@ -853,7 +853,8 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     bonus = np.zeros(n_considered, dtype=np.int64)
     buf = np.empty(max(1024, 2 * n_points), dtype=np.int64)
     # each considered move's destination in every window (as move_goals_nb, written out:
-    # calling it costs 6 % of a run), its keep bonus, and where it flies from
+    # calling it, even inlined into this loop, made the cover lists x1.5 slower, by the
+    # reference counts on the goals record's arrays), its keep bonus, and where it flies from
     gx = np.empty((n_windows, n_considered))
     gy = np.empty((n_windows, n_considered))
     sx = np.empty(n_considered)

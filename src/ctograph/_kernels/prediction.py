@@ -565,40 +565,8 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     out.count[j]`` of the per-point outputs, most likely first; the unused rows
     of its block are filled with ``prob = 0``, ``xy = offset = nan`` and
     ``prev = next = -1``. Input is assumed valid (see ``prediction.predict``).
-    The search itself is :func:`predict_turns_into_nb`, with its own workspace.
-
-    Parameters
-    ----------
-    graph : Graph
-        The road graph in CSR form (:class:`ctograph._kernels.state.Graph`).
-    targets : TargetState
-        The M targets' edge states u -> v at offset s (``prev``, ``next``,
-        ``offset``, ``length``; ``decisions`` is not read).
-    distance : float
-        Distance every target travels, >= 0, field units (RV * h); on roads with
-        speeds (ORACLE with ``Traffic.pace``, LEARNED with ``Traffic.pace_n``) the
-        time budget of h steps, as distance at RV: on the edge of slot e a path
-        covers ``pace_e`` of it (:func:`pace_of`), the arithmetic of
-        ``_kernels.traffic.cross_trip_timed_nb``.
-    u_turns : bool
-        Whether a target may turn back at a vertex of degree > 1.
-    limits : Limits
-        ``max_paths`` (>= 1) points kept per target, ``max_frontier`` (>= 1)
-        partial paths held at once, ``max_expansions`` (>= 0) expansions per
-        target after which each partial path taken out is followed along its
-        first allowed choices to a single leaf.
-    out : Predicted
-        Written: arrays of ``M * max_paths`` rows per point and M per target
-        (see :class:`Predicted` for shapes and units).
-    kind : int
-        UNIFORM, LEARNED or ORACLE (see :func:`effective_kind`): how paths turn.
-        UNIFORM is the paper's prediction, bit for bit; the others weigh each
-        turn by :func:`turn_weights_nb`, skip turns of probability 0, and
-        follow the most likely turn (the first among equals) once over budget.
-    traffic : Traffic
-        The run's traffic record (read for LEARNED and ORACLE).
-    j0 : int
-        Index of ``targets``' first target in ``traffic.goal`` (a block of targets).
+    The arguments are those of :func:`predict_turns_into_nb`, which makes the
+    search in a workspace of its own here.
     """
     work = frontier_nb(limits, kind, graph.indptr)
     predict_turns_into_nb(
