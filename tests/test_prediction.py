@@ -14,10 +14,17 @@ from ctograph import prediction, targets
 from ctograph._kernels.prediction import (
     PACK_BLOCK,
     SORTED_FRONTIER,
+    UNIFORM,
+    Limits,
+    empty_predicted,
+    frontier_nb,
     predict_nb,
     predict_packed_nb,
     predict_states_nb,
+    predict_turns_into_nb,
 )
+from ctograph._kernels.state import TargetState as KernelTargets
+from ctograph._kernels.state import no_traffic
 from ctograph.graph import delaunay, from_edges
 from ctograph.prediction import Prediction, predict, predict_np, predict_states_np
 from ctograph.targets import TargetState
@@ -391,6 +398,37 @@ def test_points_stay_true_when_the_frontier_or_budget_binds(world, max_paths, fr
         if p.exact[j]:  # certified: a most likely set
             best = sorted(prob for *_, prob in paths)[-int(p.count[j]) :]
             assert sorted(p.prob[r] * p.mass[j]) == pytest.approx(best, rel=1e-12, abs=0)
+
+
+@SLOW
+@given(worlds(max_vertices=25), st.integers(1, 12), st.sampled_from([1, 4, 16, 2048]),
+       st.integers(0, 20), st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6))  # fmt: skip
+def test_a_reused_workspace_without_padding_gives_the_same_points(
+    world, max_paths, frontier, budget, fractions
+):
+    """One workspace (``frontier_nb``) for several distances in turn, rows unpadded, as the
+    planner predicts its sample blocks: every target's points, probabilities, edge states,
+    mass and exactness equal a fresh padded call's, bit for bit (frontiers of a sorted
+    run and of the heap); the padding is all that is left out."""
+    g, s, distance, u_turns = world
+    n = s.n_targets
+    targets = KernelTargets(s.prev, s.next, s.offset, s.length, np.zeros(n, dtype=np.int64))
+    limits = Limits(max_paths, frontier, budget)
+    work = frontier_nb(limits, UNIFORM, g.csr.indptr)
+    reused = empty_predicted(n, max_paths)
+    for fraction in fractions:
+        d = distance * fraction
+        fresh = empty_predicted(n, max_paths)
+        predict_states_nb(g.csr, targets, d, u_turns, limits, fresh)
+        predict_turns_into_nb(g.csr, targets, d, u_turns, limits, reused, UNIFORM,
+                              no_traffic(), 0, work, False)  # fmt: skip
+        assert np.array_equal(reused.count, fresh.count)
+        assert np.array_equal(reused.mass, fresh.mass)
+        assert np.array_equal(reused.exact, fresh.exact)
+        for j in range(n):
+            rows = slice(j * max_paths, j * max_paths + int(fresh.count[j]))
+            for name in ("xy", "prob", "prev", "next", "offset"):
+                assert np.array_equal(getattr(reused, name)[rows], getattr(fresh, name)[rows])
 
 
 def test_underflowing_probabilities_fall_back_to_uniform():
