@@ -644,23 +644,11 @@ def anchors_nb(ax, ay, n_targets, block, pairs, r2):
 
 
 @inline
-def toward_nb(ox, oy, tx, ty, travelled):
-    """Where flying ``travelled`` from (ox, oy) straight toward (tx, ty) gets to (no overshoot)."""
-    dx = tx - ox
-    dy = ty - oy
-    d = math.sqrt(dx * dx + dy * dy)
-    if travelled >= d:
-        return tx, ty
-    f = travelled / d
-    return ox + dx * f, oy + dy * f
-
-
-@inline
 def _legs_nb(sx, sy, tx, ty, travelled, qx, qy):
-    """:func:`toward_nb` for every move i: from (sx[i], sy[i]) toward (tx[i], ty[i]) into
-    ``qx`` and ``qy`` (which may be ``sx`` and ``sy``). Without branches,
-    so that it compiles to vector instructions; the same operations, so the same points
-    bit for bit (the division by a zero distance is never the point taken)."""
+    """Where flying ``travelled`` from (sx[i], sy[i]) straight toward (tx[i], ty[i]) gets to
+    (no overshoot), for every move i, into ``qx`` and ``qy`` (which may be ``sx`` and
+    ``sy``). Without branches, so that it compiles to vector instructions (the division
+    by a zero distance is never the point taken); twin: ``controllers.greedy.toward_np``."""
     for i in range(sx.shape[0]):
         dx = tx[i] - sx[i]
         dy = ty[i] - sy[i]

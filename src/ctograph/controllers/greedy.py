@@ -376,7 +376,7 @@ def anchors_np(ax, ay, n_targets, block, pairs, r2):
 
 
 def toward_np(origin, goal, travelled):
-    """Twin of ``toward_nb``, broadcast over leading axes of (..., 2) points."""
+    """Twin of ``_kernels.greedy._legs_nb``, broadcast over leading axes of (..., 2) points."""
     delta = goal - origin
     d = np.sqrt(delta[..., 0] * delta[..., 0] + delta[..., 1] * delta[..., 1])
     arrived = travelled >= d
