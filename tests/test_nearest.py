@@ -112,7 +112,8 @@ def test_branch_free_selection_settles_without_ties_and_is_exact(n, max_moves, t
     rng = np.random.default_rng(seed)
     dist2 = rng.integers(0, 6, n).astype(float) if ties else rng.permutation(n) * 0.5
     out = np.full(max_moves, -1, dtype=np.int64)
-    settled = _select_few_nb(dist2, n, max_moves, out, np.empty(n, np.int64), np.empty(n))
+    scratch = np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64)
+    settled = _select_few_nb(dist2, n, max_moves, out, *scratch)
     want = np.sort(np.lexsort((np.arange(n), dist2))[:max_moves])
     if settled:
         assert np.array_equal(out, want)

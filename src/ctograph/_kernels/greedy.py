@@ -186,9 +186,9 @@ class Grid(NamedTuple):
 
     The grid has square cells of side ``cell``; strip s of a block holds the points of cell
     rows s - 1, s and s + 1, bucketed by columns ``STRIP_COLUMNS`` times narrower than a
-    cell and, within a column, in point order. A point is in up to three strips, and in
-    its own row's strip it is at *home*. A lookup of the columns ``x0 .. x1`` of three rows
-    is then one range of the strip of the middle row.
+    cell and, within a column, in point order. A point is in up to three strips. A lookup
+    of the columns ``x0 .. x1`` of three rows is then one range of the strip of the
+    middle row.
     """
 
     cell: float  #: cell side, field units
@@ -198,7 +198,6 @@ class Grid(NamedTuple):
     order: np.ndarray  #: (E,) int64, the entries' point indices, E <= 3 P
     x: np.ndarray  #: (E,) float64, their x, field units (read in order: no scattered loads)
     y: np.ndarray  #: (E,) float64, their y
-    home: np.ndarray  #: (E,) bool, whether the entry's strip is its point's own row
 
 
 class Goals(NamedTuple):
@@ -403,7 +402,6 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
     order = np.empty(n_entries, dtype=np.int64)
     sorted_x = np.empty(n_entries)
     sorted_y = np.empty(n_entries)
-    home = np.empty(n_entries, dtype=np.bool_)
     for p in range(n_points):
         key = own[p]
         cy = own_row[p]
@@ -416,8 +414,7 @@ def grid_nb(pts, n_blocks, width, height, sensor_range):
             order[i] = p
             sorted_x[i] = px[p]
             sorted_y[i] = py[p]
-            home[i] = t == 1
-    return Grid(cell, nx, ny, start, order, sorted_x, sorted_y, home)
+    return Grid(cell, nx, ny, start, order, sorted_x, sorted_y)
 
 
 #: Up to this many items, :func:`close_pairs_nb` compares every pair instead.
@@ -933,11 +930,13 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                     buf[np.uint64(n)] = order[u]
                     n += np.int64(dx * dx + dy * dy <= r2)
             else:
-                # more rows (a place on a cell boundary): each row's points, at home
+                # more rows (a place on a cell boundary): each row's own points, from its
+                # strip (the row of each entry as grid_nb places it)
                 for yy in range(y0, y1 + 1):
                     row = (b * ny + yy) * n_columns
                     for i in range(start[row + x0], start[row + x1 + 1]):
-                        if grid.home[i]:
+                        own_row = min(max(np.int64(math.floor(sorted_y[i] * inv_cell)), 0), ny - 1)
+                        if own_row == yy:
                             dx = sorted_x[i] - x
                             dy = sorted_y[i] - y
                             buf[n] = order[i]

@@ -275,7 +275,7 @@ FEW_CANDIDATES = 64
 
 
 @jit
-def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2):
+def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2, rank):
     """:func:`_select_nearest_nb` over ``dist2[:n]`` (every goal, finite), without branches
     that depend on the distances, for a few hundred goals at most; False if it cannot
     settle (then ``out`` is to be ignored).
@@ -287,10 +287,10 @@ def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2):
     ``max_moves`` goals are within it); the goals with ``dist2 <= t``, which include every
     goal kept, are compacted in index order, and each is kept if fewer than ``max_moves``
     candidates are nearer. That gives ``max_moves`` goals unless distances tie at the
-    cut, where this returns False and the caller ranks them as before.
+    cut, where this returns False and the caller ranks them as before. ``candidates``,
+    ``candidate_dist2`` and ``rank`` are scratch of n entries.
     """
     n_sample = (n + FEW_STRIDE - 1) // FEW_STRIDE
-    rank = np.empty(n_sample, dtype=np.int64)
     for s in range(n_sample):
         v = dist2[s * FEW_STRIDE]
         r = 0
@@ -360,6 +360,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
     dist2 = np.empty(n_goal)
     scratch = np.empty(n_goal)
     index = np.empty(n_goal, dtype=np.int64)
+    rank = np.empty(n_goal, dtype=np.int64)
     finite = True
     for c in range(n_goal):
         if not (math.isfinite(x[c]) and math.isfinite(y[c])):
@@ -370,7 +371,7 @@ def nearest_goals_nb(x, y, observers, max_moves):
                 dx = x[c] - observers[k, 0]
                 dy = y[c] - observers[k, 1]
                 dist2[c] = dx * dx + dy * dy
-            if finite and _select_few_nb(dist2, n_goal, max_moves, out[k], index, scratch):
+            if finite and _select_few_nb(dist2, n_goal, max_moves, out[k], index, scratch, rank):
                 continue
             for c in range(n_goal):
                 index[c] = c

@@ -675,14 +675,10 @@ def predict_turns_into_nb(
             out_count[j] = 1
             out_mass[j] = 1.0
             out_exact[j] = True
-            if pad:
-                _pad(out, base + 1, base + max_paths)
             continue
         if kind == UNIFORM and not timed and max_expansions >= 1:
             count = _one_turn_nb(graph, targets, j, distance, u_turns, limits, out)
             if count > 0:
-                if pad:
-                    _pad(out, base + count, base + max_paths)
                 continue
         # the root: the target itself, with everything still to travel
         n_prev[0] = prev[j]
@@ -847,8 +843,9 @@ def predict_turns_into_nb(
         out_count[j] = count
         out_mass[j] = mass
         out_exact[j] = exact
-        if pad:
-            _pad(out, base + count, base + max_paths)
+    if pad:
+        for j in range(n_targets):
+            _pad(out, j * max_paths + out_count[j], (j + 1) * max_paths)
 
 
 @jit
