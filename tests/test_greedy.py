@@ -345,6 +345,48 @@ def test_lazy_seek_matches_the_dense_twin(n_points, n_cand, n_obs, sensor_range,
     assert np.array_equal(count_nb[weighted], count_np[weighted])
 
 
+def _seek_world(points, candidates, weights=None):
+    px, py = (np.array(v, dtype=np.float64) for v in zip(*points, strict=True))
+    n = px.shape[0]
+    pw = np.full(n, 64, np.int64) if weights is None else np.array(weights, np.int64)
+    zeros = np.zeros(n, np.int64)
+    pts = kernels.Points(px, py, pw, zeros, zeros, zeros)
+    cand = np.array(candidates, dtype=np.float64)
+    goals = kernels.Goals(np.zeros(0), np.zeros(0), 0, np.zeros(0, np.int64),
+                          np.zeros(0, np.int64), cand[:, 0].copy(), cand[:, 1].copy())  # fmt: skip
+    return pts, goals, kernels.grid_nb(pts, 1, 150.0, 150.0, 10.0)
+
+
+def test_seek_ties_to_the_lower_index_behind_a_loose_bound():
+    """Candidate 1's cells hold a point beyond SR, so its bound ranks first, but its exact
+    score only equals candidate 0's, whose bound is exact: candidate 0 (the lower index)
+    must still be computed and win. Fails if the candidates whose bound merely equals the
+    first exact score are left out of the heap."""
+    # SR 10, cells of 2.5: the point at x = 110.5 lies in a cell the lookup at x = 100 scans
+    pts, goals, grid = _seek_world([(50, 50), (100, 50), (110.5, 50)], [(50, 50), (100, 50)])
+    observers = np.array([[75.0, 50.0]])  # as far from both
+    dest = np.full((1, 2), -1.0)
+    count = np.zeros(3, np.int64)
+    kernels.seek_nb(observers, np.ones(1, np.bool_), goals, 1, 30.0, pts, count, 100.0, grid, dest)
+    assert dest.tolist() == [[50.0, 50.0]]
+    assert count.tolist() == [1, 0, 0]
+
+
+def test_seekers_after_the_first_see_what_it_covered():
+    """Three seekers: the first takes the cluster of two points, the second the single
+    point beside it, whose candidate's cells also hold one of the cluster's points (beyond
+    SR): its bound is renewed from the cells' new weight once the cluster is covered, and
+    must stay an upper bound of its value (fails if a cell loses more than the covered
+    weight); the third finds nothing left and keeps its destination."""
+    pts, goals, grid = _seek_world([(40, 40), (41, 40), (52, 40)], [(40.5, 40.0), (52.0, 40.0)])
+    observers = np.full((3, 2), 75.0)
+    dest = np.full((3, 2), -1.0)
+    count = np.zeros(3, np.int64)
+    kernels.seek_nb(observers, np.ones(3, np.bool_), goals, 1, 30.0, pts, count, 100.0, grid, dest)
+    assert dest.tolist() == [[40.5, 40.0], [52.0, 40.0], [-1.0, -1.0]]
+    assert count.tolist() == [1, 1, 1]
+
+
 # ------------------------------------------------------------------ cover lists, exactly
 @settings(max_examples=80, deadline=None)
 @given(

@@ -1327,10 +1327,10 @@ def _row_cells(x, y, row, span, cell, nx, n_rows):
 
 
 @jit
-def uncovered_near_nb(x, y, free, count, r2, cover):
-    """Weight of the points of ``free`` with ``count == 0`` within SR of (x, y); with
-    ``cover``, those points get ``count = 1``. Each row of cells is scanned only where
-    the disk meets it."""
+def uncovered_near_nb(x, y, free, r2):
+    """Weight of the points of ``free`` within SR of (x, y); the points a seeker has covered
+    weigh 0 there (:func:`cover_near_nb`). Each row of cells is scanned only where the disk
+    meets it, branch-free (whether a point is within SR is unpredictable)."""
     span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
     nx = free.nx
     y0, y1 = span_nb(y, span, free.cell, free.ny)
@@ -1340,16 +1340,66 @@ def uncovered_near_nb(x, y, free, count, r2, cover):
         if not meets:
             continue
         for i in range(free.start[yy * nx + x0], free.start[yy * nx + x1 + 1]):
-            p = free.point[i]
-            if count[p] != 0:
-                continue
             dx = free.x[i] - x
             dy = free.y[i] - y
-            if dx * dx + dy * dy <= r2:
-                v += free.w[i]
-                if cover:
-                    count[p] = 1
+            v += free.w[i] * np.int64(dx * dx + dy * dy <= r2)
     return v
+
+
+@jit
+def cover_near_nb(x, y, free, count, r2, cell_weight):
+    """Cover the points of ``free`` within SR of (x, y) that weigh anything there (those
+    :func:`uncovered_near_nb` counts): ``count = 1``, weight 0 in ``free`` and taken off
+    ``cell_weight`` (the uncovered weight of each cell). Returns the rows ``row_lo ..
+    row_hi`` and columns ``col_lo .. col_hi`` of the cells that changed (``row_hi`` = -1:
+    none)."""
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    nx = free.nx
+    y0, y1 = span_nb(y, span, free.cell, free.ny)
+    row_lo, row_hi, col_lo, col_hi = free.ny, -1, nx, -1
+    for yy in range(y0, y1 + 1):
+        x0, x1, meets = _row_cells(x, y, yy, span, free.cell, nx, free.ny)
+        if not meets:
+            continue
+        for xx in range(x0, x1 + 1):
+            q = yy * nx + xx
+            for i in range(free.start[q], free.start[q + 1]):
+                if free.w[i] == 0:
+                    continue
+                dx = free.x[i] - x
+                dy = free.y[i] - y
+                if dx * dx + dy * dy <= r2:
+                    count[free.point[i]] = 1
+                    cell_weight[q] -= free.w[i]
+                    free.w[i] = 0
+                    row_lo = min(row_lo, yy)
+                    row_hi = max(row_hi, yy)
+                    col_lo = min(col_lo, xx)
+                    col_hi = max(col_hi, xx)
+    return row_lo, row_hi, col_lo, col_hi
+
+
+@inline
+def _cells_bound(x, y, span, free, row_sum):
+    """The uncovered weight of the cells a lookup at (x, y) scans (the rows and ranges of
+    :func:`uncovered_near_nb`), by ``row_sum``: the sums along each row of cells."""
+    nx = free.nx
+    y0, y1 = span_nb(y, span, free.cell, free.ny)
+    v = 0
+    for yy in range(y0, y1 + 1):
+        x0, x1, meets = _row_cells(x, y, yy, span, free.cell, nx, free.ny)
+        if meets:
+            v += row_sum[yy * (nx + 1) + x1 + 1] - row_sum[yy * (nx + 1) + x0]
+    return v
+
+
+@inline
+def _row_sums(cell_weight, nx, row_lo, row_hi, row_sum):
+    """``row_sum[y * (nx + 1) + x]``: the weight of cells 0 .. x - 1 of row y, for rows
+    ``row_lo .. row_hi``."""
+    for yy in range(row_lo, row_hi + 1):
+        for xx in range(nx):
+            row_sum[yy * (nx + 1) + xx + 1] = row_sum[yy * (nx + 1) + xx] + cell_weight[yy * nx + xx]
 
 
 @jit
@@ -1363,13 +1413,17 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
     point of positive value keeps ``dest[k]``.
 
     uncovered(c) only falls as seekers cover points, so the search is lazy and
-    still exact: each candidate holds an upper bound of it (at first the
-    uncovered weight of the grid cells its lookup scans, then its value when
-    last computed); candidates are taken out of a heap by bound score, highest
+    still exact: each candidate holds an upper bound of it, the uncovered weight
+    of the grid cells its lookup scans or its value when last computed, whichever
+    is lower; candidates are taken out of a heap by bound score, highest
     first (lower index among equals), and computed exactly, on the uncovered
-    points only (:func:`uncovered_nb`), until no bound left reaches the best
-    score found. The work is that of the candidates whose bound could win, not
-    of every candidate for every seeker.
+    points only (:func:`uncovered_near_nb`), until no bound left reaches the best
+    score found. When a seeker covers points, the candidates whose cells lost
+    weight take the cells' new weight as bound: without it, every candidate near
+    the seeker's goal kept a bound of the points just covered and was computed
+    again by the next seeker (about 900 lookups a seeker on N 100, M 1,000,
+    V 5,000, where seek took 38 of a plan's 186 ms). The work is that of the
+    candidates whose bound could win, not of every candidate for every seeker.
 
     Parameters
     ----------
@@ -1402,47 +1456,77 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
         return
     free = uncovered_nb(grid, pts, count)
     nx = free.nx
-    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
     ny = free.ny
-    # upper bounds: the uncovered weight of the cells each candidate's lookup scans (the
-    # same rows and ranges as uncovered_near_nb), by sums along each row of cells
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    cell_weight = np.zeros(nx * ny, dtype=np.int64)
+    for q in range(nx * ny):
+        for i in range(free.start[q], free.start[q + 1]):
+            cell_weight[q] += free.w[i]
     row_sum = np.zeros(ny * (nx + 1), dtype=np.int64)
-    for yy in range(ny):
-        for xx in range(nx):
-            weight = 0
-            for i in range(free.start[yy * nx + xx], free.start[yy * nx + xx + 1]):
-                weight += free.w[i]
-            row_sum[yy * (nx + 1) + xx + 1] = row_sum[yy * (nx + 1) + xx] + weight
+    _row_sums(cell_weight, nx, 0, ny - 1, row_sum)
     bound = np.zeros(n_cand, dtype=np.int64)
     for c in range(n_cand):
-        y0, y1 = span_nb(cy[c], span, free.cell, ny)
-        v = 0
-        for yy in range(y0, y1 + 1):
-            x0, x1, meets = _row_cells(cx[c], cy[c], yy, span, free.cell, nx, ny)
-            if meets:
-                v += row_sum[yy * (nx + 1) + x1 + 1] - row_sum[yy * (nx + 1) + x0]
-        bound[c] = v
+        bound[c] = _cells_bound(cx[c], cy[c], span, free, row_sum)
+    live = np.empty(n_cand, dtype=np.int64)  # the candidates with a positive bound
+    n_live = 0
+    for c in range(n_cand):
+        if bound[c] > 0:
+            live[n_live] = c
+            n_live += 1
     distance = np.empty(n_cand)
     bound_score = np.empty(n_cand)
     heap = np.empty(n_cand, dtype=np.int64)
+    row_lo, row_hi, col_lo, col_hi = 0, -1, 0, -1  # the cells the last seeker changed
     for k in range(observers.shape[0]):
         if not idle[k]:
             continue
-        size = 0
-        for c in range(n_cand):
+        kept = 0
+        top = -1  # the best bound score, first among equals
+        for j in range(n_live):
+            c = live[j]
             if bound[c] <= 0:
                 continue
+            if row_hi >= 0:
+                # its lookup's rows and columns lie within these spans
+                y0, y1 = span_nb(cy[c], span, free.cell, ny)
+                x0, x1 = span_nb(cx[c], span, free.cell, nx)
+                if y0 <= row_hi and y1 >= row_lo and x0 <= col_hi and x1 >= col_lo:
+                    bound[c] = min(bound[c], _cells_bound(cx[c], cy[c], span, free, row_sum))
+                    if bound[c] <= 0:
+                        continue
             dx = cx[c] - observers[k, 0]
             dy = cy[c] - observers[k, 1]
             d = math.sqrt(dx * dx + dy * dy)
             distance[c] = d
             bound_score[c] = bound[c] * horizon / (horizon + d)
-            heap[size] = c
-            size += 1
-        for i in range(size // 2 - 1, -1, -1):
-            _sift_down_nb(heap, size, i, bound_score)
+            live[kept] = c
+            kept += 1
+            if top < 0 or bound_score[c] > bound_score[top]:
+                top = c
+        n_live = kept
+        row_hi = -1
+        if top < 0:
+            continue
+        # the best bound's exact score is a floor of the best: only the candidates whose
+        # bound could beat it go into the heap (a heap of every candidate for every seeker
+        # was most of the seek's time on N 100, M 1,000, V 5,000)
         best = -1
         best_score = 0.0
+        v = uncovered_near_nb(cx[top], cy[top], free, r2)
+        bound[top] = v
+        if v > 0:
+            best = top
+            best_score = v * horizon / (horizon + distance[top])
+        size = 0
+        for j in range(n_live):
+            c = live[j]
+            if c != top and (
+                bound_score[c] > best_score or (bound_score[c] == best_score and c < best)
+            ):
+                heap[size] = c
+                size += 1
+        for i in range(size // 2 - 1, -1, -1):
+            _sift_down_nb(heap, size, i, bound_score)
         while size > 0:
             c = heap[0]
             # a bound below the best score cannot win; one equal to it can only with a
@@ -1452,7 +1536,7 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
             size -= 1
             heap[0] = heap[size]
             _sift_down_nb(heap, size, 0, bound_score)
-            v = uncovered_near_nb(cx[c], cy[c], free, count, r2, False)
+            v = uncovered_near_nb(cx[c], cy[c], free, r2)
             bound[c] = v
             if v <= 0:
                 continue
@@ -1464,7 +1548,10 @@ def seek_nb(observers, idle, goals, n_blocks, horizon, pts, count, r2, grid, des
             continue
         dest[k, 0] = cx[best]
         dest[k, 1] = cy[best]
-        uncovered_near_nb(cx[best], cy[best], free, count, r2, True)
+        row_lo, row_hi, col_lo, col_hi = cover_near_nb(
+            cx[best], cy[best], free, count, r2, cell_weight
+        )
+        _row_sums(cell_weight, nx, row_lo, row_hi, row_sum)
         bound[best] = 0  # its points are covered now
 
 
