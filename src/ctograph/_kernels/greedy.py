@@ -1398,8 +1398,9 @@ def _row_sums(cell_weight, nx, row_lo, row_hi, row_sum):
     """``row_sum[y * (nx + 1) + x]``: the weight of cells 0 .. x - 1 of row y, for rows
     ``row_lo .. row_hi``."""
     for yy in range(row_lo, row_hi + 1):
+        at = yy * (nx + 1)
         for xx in range(nx):
-            row_sum[yy * (nx + 1) + xx + 1] = row_sum[yy * (nx + 1) + xx] + cell_weight[yy * nx + xx]
+            row_sum[at + xx + 1] = row_sum[at + xx] + cell_weight[yy * nx + xx]
 
 
 @jit
