@@ -746,6 +746,32 @@ def test_frontier_run_gives_the_best_and_the_last_ranked_as_a_sorted_list_does(o
         assert list(order[lo:hi]) == sorted(reference, key=rank)[::-1]  # worst-first
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    levels=st.lists(st.integers(0, 12), max_size=300),
+    p_level=st.integers(0, 13),
+    offset=st.integers(0, 5),
+)
+def test_rank_position_is_where_bisect_puts_a_path(levels, p_level, offset):
+    """``_rank_position`` (steps from the least likely end, then halving) gives the first
+    place of the worst-first run whose path is at least as likely, as ``bisect_left`` on
+    the probabilities does: below every path, past all of them, and among long runs of
+    equal ones (probabilities tie often)."""
+    import bisect
+
+    from ctograph._kernels import prediction as kp
+
+    prob = np.sort(0.5 ** np.array(levels, dtype=np.float64))  # worst first
+    n = prob.shape[0]
+    order = np.full(n + 2 * offset, -1, dtype=np.int64)
+    order[offset : offset + n] = np.random.default_rng(n).permutation(n)
+    by_node = np.empty(n)
+    by_node[order[offset : offset + n]] = prob
+    p = 0.5**p_level
+    at = kp._rank_position(order, offset, offset + n, by_node, p)
+    assert at == offset + bisect.bisect_left(prob.tolist(), p)
+
+
 @pytest.mark.parametrize("most", [2, 5, 40])
 @pytest.mark.parametrize("direction", ["down", "up"])
 def test_frontier_run_is_centred_again_at_either_end(most, direction):

@@ -381,7 +381,26 @@ def _take(heap, size, i, prob, seq):
 @jit
 def _rank_position(order, lo, hi, prob, p):
     """Where a path of probability ``p`` created after every path of ``order[lo:hi]``
-    goes: the first index whose path is at least as likely (it ranks after those)."""
+    goes: the first index whose path is at least as likely (it ranks after those).
+
+    The search starts from the least likely end, in steps 1, 2, 4, ..., then halves
+    the last step: a new child is rarely more likely than many paths of the frontier
+    (on N 100, M 1,000, V 5,000 over half go below every path, about two thirds within
+    two places of it), so this takes 1-3 probes where halving the whole run of about
+    220 paths took 8, each a chain of two dependent loads."""
+    if lo == hi or prob[order[lo]] >= p:
+        return lo
+    below = lo  # the path here is less likely than p
+    step = 1
+    top = hi
+    while below + step < hi:
+        if prob[order[below + step]] >= p:
+            top = below + step
+            break
+        below += step
+        step *= 2
+    lo = below + 1
+    hi = top
     while lo < hi:
         mid = (lo + hi) >> 1
         if prob[order[mid]] < p:
