@@ -772,6 +772,59 @@ def test_rank_position_is_where_bisect_puts_a_path(levels, p_level, offset):
     assert at == offset + bisect.bisect_left(prob.tolist(), p)
 
 
+@settings(max_examples=150, deadline=None)
+@given(
+    ops=st.lists(
+        st.tuples(st.integers(1, 6), st.integers(0, 6), st.sampled_from(["low", "high", "level"])),
+        max_size=60,
+    ),
+    most=st.integers(6, 40),
+)
+def test_frontier_run_takes_blocks_of_siblings_as_one_at_a_time_does(ops, most):
+    """``_make_room`` + writing a block of ``n`` siblings (as likely as each other, each
+    created after the last) where ``_rank_position`` says keeps the run sorted as a sorted
+    list does. ``low``: the best is taken out first (a search's step) and the block ranks
+    below every path, so the run creeps to the start of its array; ``high``: the
+    last-ranked goes first and the block ranks above every path, so it creeps to the end;
+    at either end it must be centred (no index outside the array)."""
+    from ctograph._kernels import prediction as kp
+
+    order = np.full(3 * most + 3, -1, dtype=np.int64)
+    lo = hi = most + 1
+    steps = []
+    for n, level, mode in ops:  # a "low" or "high" is repeated to drift far
+        steps += [(n, level, mode)] * (1 if mode == "level" else 4 * level + 1)
+    prob = np.empty(sum(n for n, _, _ in steps) + 1)
+    made, reference = 0, []
+    rank = lambda node: (-prob[node], node)  # noqa: E731  (nodes are made in seq order)
+    for n, level, mode in steps:
+        if reference and len(reference) + n > most:
+            reference.sort(key=rank)
+            if mode == "high":  # the last-ranked goes
+                assert order[lo] == reference.pop()
+                lo += 1
+            else:  # the best is taken out
+                hi -= 1
+                assert order[hi] == reference.pop(0)
+        n = min(n, most - len(reference))
+        if mode == "low":
+            p = min(prob[reference]) / 2 if reference else 1.0
+        elif mode == "high":
+            p = max(prob[reference]) * 2 if reference else 1.0
+        else:
+            p = 0.5**level
+        at = kp._rank_position(order, lo, hi, prob, p)
+        lo, hi, top = kp._make_room(order, lo, hi, at, n)
+        assert 0 <= lo and hi <= order.shape[0]
+        for i in range(n):
+            prob[made] = p
+            order[top - i] = made
+            reference.append(made)
+            made += 1
+        assert hi - lo == len(reference)
+        assert list(order[lo:hi]) == sorted(reference, key=rank)[::-1]  # worst-first
+
+
 @pytest.mark.parametrize("most", [2, 5, 40])
 @pytest.mark.parametrize("direction", ["down", "up"])
 def test_frontier_run_is_centred_again_at_either_end(most, direction):

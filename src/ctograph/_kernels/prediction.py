@@ -440,6 +440,34 @@ def _place(order, lo, hi, pos, node):
 
 
 @jit
+def _make_room(order, lo, hi, pos, n):
+    """Room for ``n`` entries before ``order[pos]`` in the run ``order[lo:hi]``, moving its
+    shorter side (centring the run first if that side has no room, as :func:`_place`);
+    returns the new (lo, hi) and the index of the last of the ``n`` free places (the
+    first node of a block goes there, each next one place lower)."""
+    cap = order.shape[0]
+    down = pos - lo <= hi - pos
+    if (down and lo < n) or (not down and hi + n > cap):
+        shift = (cap - (hi - lo)) // 2 - lo
+        if shift > 0:
+            for i in range(hi - 1, lo - 1, -1):
+                order[i + shift] = order[i]
+        else:
+            for i in range(lo, hi):
+                order[i + shift] = order[i]
+        lo += shift
+        hi += shift
+        pos += shift
+    if down:
+        for i in range(lo, pos):
+            order[i - n] = order[i]
+        return lo - n, hi, pos - 1
+    for i in range(hi - 1, pos - 1, -1):
+        order[i + n] = order[i]
+    return lo, hi + n, pos + n - 1
+
+
+@jit
 def _first_choice(indptr, indices, prev, vertex, u_turns):
     """CSR slot of the first allowed neighbour of ``vertex`` (coming from ``prev``), and
     the number of allowed neighbours."""
@@ -786,6 +814,59 @@ def predict_turns_into_nb(
             if kind != UNIFORM:
                 child_goal = turn_weights_nb(kind, traffic, indptr, indices, u, v, goal,
                                              u_turns, q)  # fmt: skip
+            if kind == UNIFORM and sorted_run:
+                # the turns, as likely as each other and created one after another, rank
+                # together right after the paths at least as likely: placed as one block,
+                # the frontier's paths moved once for all of them instead of once a child
+                # (a plan's prediction on N 100, M 1,000, V 5,000 moved 30 M entries,
+                # about 6 turns a vertex). Taken one by one, a child arriving at a full
+                # frontier pushes out its least likely path if that is less likely than
+                # the child, else the child and every later sibling go: the same here.
+                n_kids = 0
+                for slot in range(start, start + degree):
+                    if any_turn or indices[slot] != u:
+                        n_kids += 1
+                pos = _rank_position(order, lo, hi, n_prob, pc)
+                room = max_frontier - size
+                n_in = min(n_kids, room + pos - lo)
+                if n_in < n_kids:
+                    discarded = True
+                    worst_discarded = max(worst_discarded, pc)
+                for _ in range(n_in - room):  # the least likely paths, pushed out
+                    gone = order[lo]
+                    discarded = True
+                    worst_discarded = max(worst_discarded, n_prob[gone])
+                    free[n_free] = gone
+                    n_free += 1
+                    lo += 1
+                    size -= 1
+                lo, hi, top = _make_room(order, lo, hi, pos, n_in)
+                made = 0
+                for slot in range(start, start + degree):
+                    w = indices[slot]
+                    if not any_turn and w == u:
+                        continue
+                    if made < n_in:
+                        if n_free > 0:
+                            n_free -= 1
+                            child = free[n_free]
+                        else:
+                            child = fresh
+                            fresh += 1
+                        n_prev[child] = v
+                        n_next[child] = w
+                        n_len[child] = lengths[slot]
+                        n_off[child] = 0.0
+                        n_rem[child] = remaining
+                        n_prob[child] = pc
+                        n_seq[child] = seq
+                        n_goal[child] = child_goal
+                        n_pace[child] = 1.0
+                        order[top - made] = child  # later siblings rank lower
+                        made += 1
+                    seq += 1
+                size += n_in
+                continue
             at = -1  # where the last child went in the sorted run
             for slot in range(start, start + degree):
                 w = indices[slot]
