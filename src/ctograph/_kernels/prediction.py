@@ -35,12 +35,15 @@ paths (the rank is a strict total order), so give the same points bit for bit:
 up to ``SORTED_FRONTIER`` paths, a run sorted by rank, the best at one end and
 the last-ranked at the other, into which a child is inserted; beyond, a
 min-max heap. A search takes out the best path and adds its children, which
-rank low and (under uniform turns) one right after another, so the run mostly
-moves a few entries at its low end; but an insertion is O(max_frontier) at
-worst, against O(log max_frontier) for the heap, which is faster beyond.
+rank low, so the run mostly moves a few entries at its low end; under uniform
+turns a vertex's children rank one right after another and go in as one block
+(the run moved once for them all, the same discards as one at a time). An
+insertion is O(max_frontier) at worst, against O(log max_frontier) for the
+heap, which is faster beyond.
 
 So the work per target is at most ``max_expansions`` expansions of O(degree *
-log(max_frontier)) each (O(degree * max_frontier) in the sorted run), plus
+log(max_frontier)) each (in the sorted run O(degree * max_frontier), or O(degree +
+max_frontier) under uniform turns), plus
 ``max_paths`` walks of at most D edges, D being
 the number of vertices a path passes (``distance / shortest edge`` + 1 at most).
 
@@ -411,43 +414,14 @@ def _rank_position(order, lo, hi, prob, p):
 
 
 @jit
-def _place(order, lo, hi, pos, node):
-    """Insert ``node`` before ``order[pos]`` in the run ``order[lo:hi]``, moving its
-    shorter side; returns the new (lo, hi) and the index the node landed at."""
-    cap = order.shape[0]
-    down = pos - lo <= hi - pos
-    if (down and lo == 0) or (not down and hi == cap):
-        # no room on that side: centre the run (its array is over 3 times its length)
-        shift = (cap - (hi - lo)) // 2 - lo
-        if shift > 0:
-            for i in range(hi - 1, lo - 1, -1):
-                order[i + shift] = order[i]
-        else:
-            for i in range(lo, hi):
-                order[i + shift] = order[i]
-        lo += shift
-        hi += shift
-        pos += shift
-    if down:
-        for i in range(lo, pos):
-            order[i - 1] = order[i]
-        order[pos - 1] = node
-        return lo - 1, hi, pos - 1
-    for i in range(hi, pos, -1):
-        order[i] = order[i - 1]
-    order[pos] = node
-    return lo, hi + 1, pos
-
-
-@jit
 def _make_room(order, lo, hi, pos, n):
     """Room for ``n`` entries before ``order[pos]`` in the run ``order[lo:hi]``, moving its
-    shorter side (centring the run first if that side has no room, as :func:`_place`);
-    returns the new (lo, hi) and the index of the last of the ``n`` free places (the
-    first node of a block goes there, each next one place lower)."""
+    shorter side; returns the new (lo, hi) and the index of the last of the ``n`` free
+    places (the first node of a block goes there, each next one place lower)."""
     cap = order.shape[0]
     down = pos - lo <= hi - pos
     if (down and lo < n) or (not down and hi + n > cap):
+        # no room on that side: centre the run (its array is over 3 times its length)
         shift = (cap - (hi - lo)) // 2 - lo
         if shift > 0:
             for i in range(hi - 1, lo - 1, -1):
@@ -465,6 +439,15 @@ def _make_room(order, lo, hi, pos, n):
     for i in range(hi - 1, pos - 1, -1):
         order[i + n] = order[i]
     return lo, hi + n, pos + n - 1
+
+
+@jit
+def _place(order, lo, hi, pos, node):
+    """Insert ``node`` before ``order[pos]`` in the run ``order[lo:hi]``, moving its
+    shorter side; returns the new (lo, hi) and the index the node landed at."""
+    lo, hi, at = _make_room(order, lo, hi, pos, 1)
+    order[at] = node
+    return lo, hi, at
 
 
 @jit
@@ -867,7 +850,6 @@ def predict_turns_into_nb(
                     seq += 1
                 size += n_in
                 continue
-            at = -1  # where the last child went in the sorted run
             for slot in range(start, start + degree):
                 w = indices[slot]
                 if kind == UNIFORM:
@@ -909,11 +891,8 @@ def predict_turns_into_nb(
                 n_goal[child] = child_goal
                 n_pace[child] = pace_of(kind, traffic, slot) if timed else 1.0
                 seq += 1
-                if sorted_run:
-                    if kind != UNIFORM or at < 0:
-                        at = _rank_position(order, lo, hi, n_prob, pc)
-                    # else this child, as likely as the last and created after it, ranks
-                    # just after it: it goes where the last one went
+                if sorted_run:  # (learned or oracle turns: uniform ones went as a block)
+                    at = _rank_position(order, lo, hi, n_prob, pc)
                     lo, hi, at = _place(order, lo, hi, at, child)
                     size += 1
                 elif replace:  # one pass down from the root instead of a removal and an addition
