@@ -1084,8 +1084,7 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
             g = 0
             for i in range(mstart[top], mstart[top + 1]):
                 p = _cover_point(mpts, i)
-                if not covered[p]:
-                    g += pw[p]
+                g += pw[p] * np.int64(not covered[p])  # branch-free: unpredictable
             stamp[top] = n_chosen
             if g > 0:
                 value[top] = g + bonus[top]
