@@ -830,6 +830,8 @@ def predict_turns_into_nb(
                     if not any_turn and w == u:
                         continue
                     if made < n_in:
+                        # (the fields written out, as below: an inlined helper taking the
+                        # workspace record made the large world's prediction x0.8)
                         if n_free > 0:
                             n_free -= 1
                             child = free[n_free]
