@@ -1278,7 +1278,7 @@ class Uncovered(NamedTuple):
     point: np.ndarray  #: (U,) int64, point indices, bucket after bucket
     x: np.ndarray  #: (U,) float64, their x, field units
     y: np.ndarray  #: (U,) float64, their y, field units
-    w: np.ndarray  #: (U,) int64, their weights
+    w: np.ndarray  #: (U,) int64, their weights (0 once a seeker covers them: cover_near_nb)
 
 
 @jit
