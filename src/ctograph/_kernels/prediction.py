@@ -826,30 +826,32 @@ def predict_turns_into_nb(
                 lo, hi, top = _make_room(order, lo, hi, pos, n_in)
                 made = 0
                 for slot in range(start, start + degree):
+                    if made == n_in:
+                        break
                     w = indices[slot]
                     if not any_turn and w == u:
                         continue
-                    if made < n_in:
-                        # (the fields written out, as below: an inlined helper taking the
-                        # workspace record made the large world's prediction x0.8)
-                        if n_free > 0:
-                            n_free -= 1
-                            child = free[n_free]
-                        else:
-                            child = fresh
-                            fresh += 1
-                        n_prev[child] = v
-                        n_next[child] = w
-                        n_len[child] = lengths[slot]
-                        n_off[child] = 0.0
-                        n_rem[child] = remaining
-                        n_prob[child] = pc
-                        n_seq[child] = seq
-                        n_goal[child] = child_goal
-                        n_pace[child] = 1.0
-                        order[top - made] = child  # later siblings rank lower
-                        made += 1
+                    # (the fields written out, as below: an inlined helper taking the
+                    # workspace record made the large world's prediction x0.8)
+                    if n_free > 0:
+                        n_free -= 1
+                        child = free[n_free]
+                    else:
+                        child = fresh
+                        fresh += 1
+                    n_prev[child] = v
+                    n_next[child] = w
+                    n_len[child] = lengths[slot]
+                    n_off[child] = 0.0
+                    n_rem[child] = remaining
+                    n_prob[child] = pc
+                    n_seq[child] = seq
+                    n_goal[child] = child_goal
+                    n_pace[child] = 1.0
+                    order[top - made] = child  # later siblings rank lower
+                    made += 1
                     seq += 1
+                seq += n_kids - n_in  # the siblings left out are numbered all the same
                 size += n_in
                 continue
             for slot in range(start, start + degree):
