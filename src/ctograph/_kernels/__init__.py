@@ -21,6 +21,7 @@ import os
 from pathlib import Path
 
 from numba import njit
+from numba.core.cpu import CPUTargetOptions
 
 JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
@@ -28,6 +29,13 @@ jit = njit(**JIT_OPTIONS)
 #: For small kernels on the hot path: inlined into their callers in numba's IR, so that
 #: records of arrays passed to them cost no call (and no reference counting).
 inline = njit(inline="always", **JIT_OPTIONS)
+#: For small kernels called in hot loops that only read and write the arrays they are
+#: given (they allocate nothing; numba refuses to compile one that does): compiled without
+#: numba's reference counting. A called kernel with a loop otherwise counts a reference to
+#: each array argument at every call, an atomic operation of about 6 ns, which numba's
+#: pruning leaves in place; in ``greedy-predictive`` those were a sixth of a run. (numba's
+#: ``_nrt`` option; a numba without it compiles these as every other kernel.)
+leaf = njit(_nrt=False, **JIT_OPTIONS) if hasattr(CPUTargetOptions, "_nrt") else jit
 
 _HERE = Path(__file__).resolve().parent
 

@@ -77,7 +77,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ctograph._kernels import inline, jit
+from ctograph._kernels import inline, jit, leaf
 from ctograph._kernels.nearest import MAX_CELLS, bucket_nb, nearest_goals_nb
 from ctograph._kernels.prediction import (
     Limits,
@@ -656,7 +656,7 @@ def _legs_nb(sx, sy, tx, ty, travelled, qx, qy):
         qy[i] = ty[i] if arrived else sy[i] + dy * f
 
 
-@jit
+@leaf
 def move_goals_nb(k, c, observers, destinations, goals, window_blocks, gx, gy):
     """Per-window destinations of move c of observer k.
 
@@ -765,13 +765,6 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     cy = goals.cy
     n_targets = goals.n_targets
     n_points = pts.px.shape[0]
-    cell = grid.cell
-    nx = grid.nx
-    ny = grid.ny
-    start = grid.start
-    order = grid.order
-    sorted_x = grid.x
-    sorted_y = grid.y
     travel = params.travel
     speed = params.speed
     period = params.period
@@ -779,7 +772,6 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     steps = params.steps
     max_moves = params.max_moves
     n_blocks = steps.shape[0]
-    r2 = sensor_range * sensor_range
     keep = KEEP_RADIUS * sensor_range
     keep2 = keep * keep
     commit = np.int64(math.floor(params.commit * QUANT * WEIGHT_QUANT + 0.5))
@@ -789,10 +781,6 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     width = n_anchor + n_fixed + 2
     n_windows = window_blocks.shape[0]
     n_goal = n_anchor + n_fixed
-    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
-    inv_cell = 1.0 / cell  # as grid_nb's
-    inv_column = STRIP_COLUMNS / cell
-    n_columns = nx * STRIP_COLUMNS
     # every goal's destination in the first window, by which the nearest are ranked (the
     # later windows' are worked out for the considered moves only: move_goals_nb)
     first_x = np.empty(n_goal)
@@ -903,13 +891,44 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
     # observers that arrive there after the first, cost more to keep and copy than to find
     # again: cover lists x1.3 on the base world, x1.7 on N 100, M 1,000, V 5,000)
     n = 0
-    for i_move in range(n_considered):
-        if n + n_points > buf.shape[0]:  # room for every point: no check in the lookups
-            # grown to what the moves so far project for all of them, so that a large
-            # world copies its lists about once (capped by every move covering every point)
-            projected = min((n // (i_move + 1) + 1) * n_considered * 9 // 8,
-                            n_considered * n_points)  # fmt: skip
-            buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points, projected))
+    i_move = 0
+    while True:
+        # (the lookups are a function of their own, called again after each growth: with
+        # ``buf`` reassigned inside their loop, numba counted a reference to it at every move)
+        i_move, n = _cover_lists_nb(qx, qy, grid, sensor_range, n_points, mstart, buf, n, i_move)
+        if i_move == n_considered:
+            break
+        # room for every point: no check in the lookups. Grown to what the moves so far
+        # project for all of them, so that a large world copies its lists about once
+        # (capped by every move covering every point)
+        projected = min((n // (i_move + 1) + 1) * n_considered * 9 // 8,
+                        n_considered * n_points)  # fmt: skip
+        buf = grown_nb(buf, n, max(2 * buf.shape[0], n + n_points, projected))
+    return mstart, buf[:n], bonus, ostart, considered[:n_considered]
+
+
+@jit
+def _cover_lists_nb(qx, qy, grid, sensor_range, n_points, mstart, buf, n, first_move):
+    """The lookups of :func:`covers_nb`: from move ``first_move`` on, while ``buf`` has room
+    for every point after ``n``, each move's cover list into ``buf`` and its end into
+    ``mstart``; returns the next move and n. ``qx``, ``qy``: (n_blocks, n_considered),
+    where each move's observer is at each block."""
+    n_blocks = qx.shape[0]
+    n_considered = qx.shape[1]
+    cell = grid.cell
+    ny = grid.ny
+    start = grid.start
+    order = grid.order
+    sorted_x = grid.x
+    sorted_y = grid.y
+    r2 = sensor_range * sensor_range
+    span = math.sqrt(r2) * (1.0 + SPAN_MARGIN) + SPAN_MARGIN
+    inv_cell = 1.0 / cell  # as grid_nb's
+    inv_column = STRIP_COLUMNS / cell
+    n_columns = grid.nx * STRIP_COLUMNS
+    for i_move in range(first_move, n_considered):
+        if n + n_points > buf.shape[0]:
+            return i_move, n
         for b in range(n_blocks):
             x = qx[b, i_move]
             y = qy[b, i_move]
@@ -942,7 +961,7 @@ def covers_nb(observers, destinations, goals, params, pts, grid, sensor_range):
                             buf[n] = order[i]
                             n += np.int64(dx * dx + dy * dy <= r2)
         mstart[i_move + 1] = n
-    return mstart, buf[:n], bonus, ostart, considered[:n_considered]
+    return n_considered, n
 
 
 @inline
@@ -1101,17 +1120,25 @@ def greedy_lazy_nb(mstart, mpts, bonus, pw, width, considered, chosen):
     return total
 
 
-@inline
+@leaf
 def move_index_nb(ostart, considered, width, k, c):
     """Position of observer k's move column c in ``considered`` (-1: not considered)."""
     if c < 0:
         return -1
-    lo = ostart[k]
     hi = ostart[k + 1]
     mv = k * width + c
-    i = lo + np.searchsorted(considered[lo:hi], mv)
-    if i < hi and considered[i] == mv:
-        return i
+    # the first position not below mv, as np.searchsorted(considered[lo:hi], mv) finds it
+    # (a slice is a new view, whose reference count costs more than the search)
+    lo = ostart[k]
+    top = hi
+    while lo < top:
+        mid = (lo + top) >> 1
+        if considered[mid] < mv:
+            lo = mid + 1
+        else:
+            top = mid
+    if lo < hi and considered[lo] == mv:
+        return lo
     return -1
 
 

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ctograph._kernels import inline, jit
+from ctograph._kernels import inline, jit, leaf
 
 
 @jit
@@ -274,7 +274,7 @@ FEW_STRIDE = 4
 FEW_CANDIDATES = 64
 
 
-@jit
+@leaf
 def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2, rank):
     """:func:`_select_nearest_nb` over ``dist2[:n]`` (every goal, finite), without branches
     that depend on the distances, for a few hundred goals at most; False if it cannot
@@ -323,7 +323,8 @@ def _select_few_nb(dist2, n, max_moves, out, candidates, candidate_dist2, rank):
         kept += nearer < max_moves
     if kept != max_moves:
         return False
-    out[:] = candidates[:max_moves]
+    for i in range(max_moves):
+        out[i] = candidates[i]
     return True
 
 

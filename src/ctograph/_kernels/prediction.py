@@ -81,7 +81,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ctograph._kernels import jit
+from ctograph._kernels import jit, leaf
 from ctograph._kernels.state import TRIPS, TargetState
 from ctograph._kernels.traffic import no_traffic_nb, slot_of_nb
 
@@ -533,8 +533,8 @@ def _one_turn_nb(graph, targets, j, distance, u_turns, limits, out):
             out.prob, out.prev, out.next, out.offset,
         )  # fmt: skip
         count += 1
-    for i in range(count):
-        mass += out.prob[base + i]
+        mass += p  # the rows written, summed in order (a loop over out.prob after this one
+        # kept the reference counts of the records' arrays, atomic operations, at each call)
     out.count[j] = count
     out.mass[j] = mass
     out.exact[j] = True
@@ -604,7 +604,7 @@ def predict_turns_nb(graph, targets, distance, u_turns, limits, out, kind, traff
     )
 
 
-@jit
+@leaf
 def predict_turns_into_nb(
     graph, targets, distance, u_turns, limits, out, kind, traffic, j0, work, pad,
 ):  # fmt: skip
