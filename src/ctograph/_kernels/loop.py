@@ -16,7 +16,7 @@ specialised per planner (by the type of its parameter record, see
 import numpy as np
 from numba import njit
 
-from ctograph._kernels import JIT_OPTIONS, inline, jit
+from ctograph._kernels import JIT_OPTIONS, inline, jit, leaf
 from ctograph._kernels.coverage import count_with_nb, counter_nb
 from ctograph._kernels.observers import clip_nb, move_nb
 from ctograph._kernels.planner import plan
@@ -47,7 +47,7 @@ def command_nb(new, destinations, t, rules, losses_key):
             destinations[k, 1] = new[k, 1]
 
 
-@inline
+@leaf
 def physics_nb(state, graph, rules, branches_key, counter):
     """Sub-steps 2-4 of a step: observers move, targets move, count_t is returned.
 
