@@ -253,6 +253,40 @@ def prediction_pair() -> str:
     )
 
 
+def refcounts() -> str:
+    """``count_refs.py``: reference-count operations a base run makes, by kernel, before the
+    ``leaf`` kernels (``refcounts_before``, if kept) and now."""
+    now = _common.read("refcounts")
+    if now is None:
+        return _missing("python benchmarks/count_refs.py")
+    before = _common.read("refcounts_before")
+    found = [d for d in (before, now) if d is not None]
+
+    def ops(d, kernel=None):
+        if kernel is None:
+            return d["incref"]["per_run"] + d["decref"]["per_run"]
+        return d["incref"]["by_kernel"].get(kernel, 0.0) + d["decref"]["by_kernel"].get(kernel, 0.0)
+
+    kernels = []
+    for d in found:
+        ranked = sorted({*d["incref"]["by_kernel"], *d["decref"]["by_kernel"]},
+                        key=lambda k, d=d: -ops(d, k))  # fmt: skip
+        kernels += [k for k in ranked[:8] if k not in kernels]
+    kernels.sort(key=lambda k: -ops(found[0], k))
+    head = " | ".join(f"`{d['machine']['git'].split('+')[0]}`" for d in found)
+    rows = [f"| kernel | {head} |", "|---|" + "---:|" * len(found)]
+    for k in kernels:
+        name = k.removeprefix("ctograph._kernels.")
+        rows.append(_row([f"`{name}`", *(f"{ops(d, k):,.0f}" for d in found)]))
+    rows.append(_row(["**every kernel**", *(f"**{ops(d):,.0f}**" for d in found)]))
+    return (
+        f"`{now['controller']}`, {_changes(now['changes'])}: calls of `NRT_incref` and "
+        f"`NRT_decref` (an atomic add each) per run, the mean of {now['runs']} runs, by the "
+        "kernel whose code made them (the eight largest of each revision)."
+        "\n\n" + "\n".join(rows) + "\n\n" + "\n\n".join(_prov(d) for d in found)
+    )
+
+
 #: marker name -> renderer, for docs/performance.md
 SECTIONS: dict = {
     "prediction_pair": prediction_pair,
@@ -262,4 +296,5 @@ SECTIONS: dict = {
     "plan_latency_greedy": plan_latency_greedy,
     "greedy_fast_settings": greedy_fast_settings,
     "greedy_budget": greedy_budget,
+    "refcounts": refcounts,
 }

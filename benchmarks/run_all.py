@@ -35,7 +35,8 @@ and docs/traffic.md quote (``--quick``: fewer seeds, repeats, steps and points):
 - ``greedy-pair`` (``bench_greedy_pair.py`` against the base revision named in
   the last ``greedy_pair.json``, else the script's own), ``greedy-profile``
   (``profile_greedy.py``), ``greedy-profile-large`` (the same on the large
-  world N = 100, M = 1,000, V = 5,000), ``plan-greedy`` (``bench_plan.py`` for
+  world N = 100, M = 1,000, V = 5,000), ``refcounts`` (``count_refs.py``: the
+  reference-count operations of base runs, by kernel), ``plan-greedy`` (``bench_plan.py`` for
   ``greedy-predictive`` alone, ``plan_latency_greedy.json``);
 - ``greedy-fast-settings`` (``greedy_fast_settings.py``: what coarser
   ``greedy-predictive`` settings buy in speed and cost in rho, 15 columns);
@@ -238,6 +239,7 @@ STEPS = [
          ("--rounds", "1", "--seeds", "2"), ("greedy_pair",), more=_greedy_base),
     Step("greedy-profile", "profile_greedy.py", ("--seeds", "3", "--repeats", "5"),
          ("--seeds", "1", "--repeats", "1"), ("greedy_profile",)),
+    Step("refcounts", "count_refs.py", (), ("--runs", "1"), ("refcounts",)),
     Step("greedy-profile-large", "profile_greedy.py", (*_LARGE, "--set", "n_steps=9", "--seeds",
          "1", "--repeats", "3", "--name", "greedy_profile_large"),
          (*_LARGE, "--set", "n_steps=1", "--seeds", "1", "--repeats", "1", "--name",
