@@ -24,6 +24,7 @@ RESULTS = {
     "greedy_fast_settings": (["greedy_fast_settings"], "greedy_fast_settings.py"),
     "greedy_budget": (["greedy_budget"], "greedy_budget.py"),
     "prediction_pair": (["prediction_pair", "prediction_pair_large"], "bench_prediction_pair.py"),
+    "refcounts": (["refcounts"], "count_refs.py"),
 }
 
 
@@ -69,7 +70,7 @@ def _serve(monkeypatch, common, name: str, data: dict) -> list[str]:
     return asked
 
 
-def test_the_sections_are_the_seven_markers(mods):
+def test_the_sections_are_the_markers_listed(mods):
     docs_greedy, _ = mods
     assert set(docs_greedy.SECTIONS) == set(RESULTS)
 
@@ -91,6 +92,17 @@ def _stored(common, name: str) -> dict:
     data = common.read(name)
     assert data is not None, f"benchmarks/results/{name}.json is missing"
     return copy.deepcopy(data)
+
+
+def test_refcounts_sums_both_calls_by_kernel_and_in_all(mods, monkeypatch):
+    docs_greedy, common = mods
+    data = _stored(common, "refcounts")
+    data["incref"] = {"per_run": 700.0, "by_kernel": {"ctograph._kernels.greedy.covers_nb": 30.0}}
+    data["decref"] = {"per_run": 1234.0, "by_kernel": {"ctograph._kernels.greedy.covers_nb": 12.0}}
+    _serve(monkeypatch, common, "refcounts", data)
+    text = docs_greedy.refcounts()
+    assert _row(text, "`greedy.covers_nb`")[1:] == ["42"]
+    assert _row(text, "**every kernel**")[1:] == ["**1,934**"]
 
 
 def test_greedy_pair_shows_the_paired_ratio_and_the_identity(mods, monkeypatch):
