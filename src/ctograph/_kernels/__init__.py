@@ -27,10 +27,12 @@ JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "
 
 jit = njit(**JIT_OPTIONS)
 #: For small kernels on the hot path: inlined into their callers in numba's IR, so that
-#: records of arrays passed to them cost no call (and no reference counting).
+#: records of arrays passed to them cost no call (an inlined kernel with a loop still
+#: counts references to the arrays it is given: see ``leaf``).
 inline = njit(inline="always", **JIT_OPTIONS)
 #: For small kernels called in hot loops that only read and write the arrays they are
-#: given (they allocate nothing; numba refuses to compile one that does): compiled without
+#: given and hand none back (they allocate nothing, which numba checks when it compiles
+#: them; ``tests/test_leaf.py`` checks what they return): compiled without
 #: numba's reference counting. A called kernel with a loop otherwise counts a reference to
 #: each array argument at every call, an atomic operation of about 6 ns, which numba's
 #: pruning leaves in place; in ``greedy-predictive`` those were a sixth of a run. (numba's
