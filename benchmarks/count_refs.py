@@ -28,17 +28,22 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import atexit
 import gc
 import os
 import re
+import shutil
 import tempfile
 import time
 
 import _common
 
 _common.setup_env()
-# every kernel compiled in this process, so that numba keeps its symbols
-os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="ctograph-refs-")
+# every kernel compiled in this process, so that numba keeps its symbols; the cache it
+# writes is removed at exit
+_CACHE = tempfile.mkdtemp(prefix="ctograph-refs-")
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
+os.environ["NUMBA_CACHE_DIR"] = _CACHE
 
 import numba.core.runtime.nrtdynmod as nrtdynmod  # noqa: E402
 import numpy as np  # noqa: E402
