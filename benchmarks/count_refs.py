@@ -36,26 +36,38 @@ import shutil
 import tempfile
 import time
 
+import numba.core.config
+import numba.core.runtime.nrtdynmod as nrtdynmod
+import numpy as np
+from llvmlite import ir
+from numba.core import cgutils
+from numba.core.registry import CPUDispatcher
+
 import _common
-
-_common.setup_env()
-# every kernel compiled in this process, so that numba keeps its symbols; the cache it
-# writes is removed at exit
-_CACHE = tempfile.mkdtemp(prefix="ctograph-refs-")
-atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
-os.environ["NUMBA_CACHE_DIR"] = _CACHE
-
-import numba.core.runtime.nrtdynmod as nrtdynmod  # noqa: E402
-import numpy as np  # noqa: E402
-from llvmlite import ir  # noqa: E402
-from numba.core import cgutils  # noqa: E402
 
 #: Calls kept per function: the last ``RING`` return addresses (a uniform sample of the
 #: calls of the runs when there are more).
 RING = 1 << 24
 _I64 = ir.IntType(64)
-# slot 0 counts the calls; slots 1 .. RING hold return addresses
-_rings = {"incref": np.zeros(RING + 1, np.uint64), "decref": np.zeros(RING + 1, np.uint64)}
+# slot 0 counts the calls; slots 1 .. RING hold return addresses (allocated when recording
+# starts)
+_rings: dict[str, np.ndarray] = {}
+
+
+def _start_recording() -> None:
+    """Make numba's ``NRT_incref`` and ``NRT_decref`` record their callers, and compile every
+    kernel afresh into a temporary cache (removed at exit), so that numba keeps their
+    symbols. Before ``ctograph`` is imported: its kernels take the cache folder when they
+    are defined, numba's runtime its two functions when it starts."""
+    _common.setup_env()
+    cache = tempfile.mkdtemp(prefix="ctograph-refs-")
+    atexit.register(shutil.rmtree, cache, ignore_errors=True)
+    os.environ["NUMBA_CACHE_DIR"] = cache
+    numba.core.config.reload_config()
+    for which in ("incref", "decref"):
+        _rings[which] = np.zeros(RING + 1, np.uint64)
+    nrtdynmod._define_nrt_incref = _recording(nrtdynmod._define_nrt_incref, "incref", "NRT_incref")
+    nrtdynmod._define_nrt_decref = _recording(nrtdynmod._define_nrt_decref, "decref", "NRT_decref")
 
 
 def _record_return_address(builder, module, ring):
@@ -85,14 +97,6 @@ def _recording(define, which, name):
         builder.branch(body)
 
     return define_recording
-
-
-nrtdynmod._define_nrt_incref = _recording(nrtdynmod._define_nrt_incref, "incref", "NRT_incref")
-nrtdynmod._define_nrt_decref = _recording(nrtdynmod._define_nrt_decref, "decref", "NRT_decref")
-
-from numba.core.registry import CPUDispatcher  # noqa: E402
-
-from ctograph import ControllerSpec, Scenario, simulate  # noqa: E402
 
 
 def _symbols() -> tuple[np.ndarray, list[str]]:
@@ -154,10 +158,19 @@ def main(argv=None) -> dict:
     _common.add_set_option(p)
     p.add_argument("--name", default="refcounts", help="name of the result file")
     args = p.parse_args(argv)
+    if args.runs < 1:
+        p.error(f"--runs: an integer >= 1, not {args.runs}")
     changes = _common.settings(args.set)
     started, load_before = time.time(), _common.load()
-    scenario = Scenario(**changes)
-    controller = ControllerSpec(args.controller)
+    _start_recording()
+    from ctograph import ControllerSpec, Scenario, simulate
+    from ctograph.constraints import ConfigError
+
+    try:
+        scenario = Scenario(**changes)
+        controller = ControllerSpec(args.controller)
+    except (ConfigError, TypeError) as e:  # TypeError: an unknown --set field
+        p.error(str(e))
     simulate(scenario, controller, 0)  # compiles every kernel of the run
     for ring in _rings.values():
         ring[:] = 0

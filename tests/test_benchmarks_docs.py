@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -179,3 +180,18 @@ def test_prediction_pair_refuses_bad_arguments_in_one_line(monkeypatch, capsys, 
     err = capsys.readouterr().err.strip().splitlines()
     assert field in err[-1] and "Traceback" not in "\n".join(err)
     sys.modules.pop("_common", None)
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [(["--runs", "0"], "--runs"), (["--controller", "nope"], "algorithm='nope'"),
+     (["--set", "n_observers=-1"], "n_observers=-1"), (["--set", "bogus=1"], "bogus")],
+)  # fmt: skip
+def test_count_refs_refuses_bad_arguments_in_one_line(args, field):
+    """In a child process: the script redefines numba's runtime functions once it starts."""
+    p = subprocess.run([sys.executable, str(BENCH / "count_refs.py"), *args],
+                       capture_output=True, text=True, timeout=120)  # fmt: skip
+    err = p.stderr.strip().splitlines()
+    assert p.returncode == 2, p.stderr
+    assert field in err[-1] and "Traceback" not in p.stderr
+    assert not p.stdout
